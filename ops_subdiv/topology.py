@@ -1,0 +1,236 @@
+"""Mesh connectivity from flat arrays in Blender's layout.
+
+A polygon mesh is given the way Blender stores it: ``corner_verts`` (one vertex
+index per face corner, faces one after another) and ``face_offsets`` (where each
+face's corners start, plus the total number of corners at the end).  Everything
+else -- edges, edge-face adjacency, boundaries, valences, the rotation around a
+vertex -- is derived here with sorting and counting, never with a Python loop
+over elements.
+
+Half-edge convention: corner ``c`` stands for the directed edge from
+``corner_verts[c]`` to ``corner_verts[corner_next[c]]`` inside its face.
+"""
+
+import numpy as np
+
+from .errors import SubdivisionError, first_indices
+
+INDEX = np.int64
+
+
+class Topology:
+    """Connectivity of a polygon mesh.
+
+    Parameters
+    ----------
+    n_verts : int
+        Number of vertices; vertices used by no face are allowed (loose).
+    corner_verts : (C,) int array
+        Vertex index of each face corner.
+    face_offsets : (F + 1,) int array
+        ``face_offsets[f]`` is the first corner of face ``f``;
+        ``face_offsets[-1] == C``.
+
+    Attributes
+    ----------
+    face_sizes : (F,) int
+    corner_face : (C,) int
+        Face of each corner.
+    corner_next, corner_prev : (C,) int
+        Next / previous corner in the same face.
+    edges : (E, 2) int
+        Unique undirected edges, each row sorted (``edges[:, 0] < edges[:, 1]``),
+        rows in lexicographic order.
+    corner_edge : (C,) int
+        Edge of the half-edge that starts at each corner.
+    edge_face_count : (E,) int
+        1 for a boundary edge, 2 for an interior edge.
+    edge_corners : (E, 2) int
+        The half-edges (corners) of each edge; the second is -1 on a boundary.
+    corner_twin : (C,) int
+        The opposite half-edge in the neighbouring face, -1 on a boundary.
+    boundary_edge : (E,) bool
+    boundary_vert : (V,) bool
+    valence : (V,) int
+        Number of edges at each vertex.
+    vert_face_count : (V,) int
+        Number of face corners at each vertex.
+
+    Raises
+    ------
+    SubdivisionError
+        On malformed arrays, faces with fewer than 3 corners or a repeated
+        vertex, edges shared by more than two faces, neighbouring faces with
+        opposite winding, and boundary vertices where two boundaries touch.
+    """
+
+    def __init__(self, n_verts, corner_verts, face_offsets):
+        self.n_verts = int(n_verts)
+        self.corner_verts = np.ascontiguousarray(corner_verts, dtype=INDEX)
+        self.face_offsets = np.ascontiguousarray(face_offsets, dtype=INDEX)
+        self._check_arrays()
+        self.face_sizes = np.diff(self.face_offsets)
+        self.n_faces = self.face_sizes.size
+        self.n_corners = self.corner_verts.size
+        self._build_corner_links()
+        self._build_edges()
+        self._build_vertex_counts()
+
+    # -- construction -----------------------------------------------------
+    def _check_arrays(self):
+        cv, fo = self.corner_verts, self.face_offsets
+        if cv.ndim != 1 or fo.ndim != 1 or fo.size < 1:
+            raise SubdivisionError(
+                "corner_verts and face_offsets must be 1-D arrays "
+                f"(got shapes {cv.shape} and {fo.shape})")
+        if fo[0] != 0 or fo[-1] != cv.size:
+            raise SubdivisionError(
+                f"face_offsets must start at 0 and end at the number of corners "
+                f"({cv.size}); got {int(fo[0])} and {int(fo[-1])}")
+        small = np.diff(fo) < 3
+        if small.any():
+            raise SubdivisionError(
+                f"{int(small.sum())} face(s) have fewer than 3 corners "
+                f"(faces {first_indices(small)})")
+        if cv.size and (cv.min() < 0 or cv.max() >= self.n_verts):
+            bad = (cv < 0) | (cv >= self.n_verts)
+            raise SubdivisionError(
+                f"{int(bad.sum())} corner(s) name a vertex outside 0..{self.n_verts - 1} "
+                f"(corners {first_indices(bad)})")
+
+    def _build_corner_links(self):
+        fo, n = self.face_offsets, self.n_corners
+        self.corner_face = np.repeat(np.arange(self.n_faces, dtype=INDEX), self.face_sizes)
+        nxt = np.arange(1, n + 1, dtype=INDEX)
+        nxt[fo[1:] - 1] = fo[:-1]
+        prv = np.arange(-1, n - 1, dtype=INDEX)
+        prv[fo[:-1]] = fo[1:] - 1
+        self.corner_next, self.corner_prev = nxt, prv
+
+    def _build_edges(self):
+        a = self.corner_verts
+        b = a[self.corner_next]
+        repeated = a == b
+        if repeated.any():
+            faces = np.unique(self.corner_face[repeated])
+            raise SubdivisionError(
+                f"{faces.size} face(s) use the same vertex twice in a row "
+                f"(faces {first_indices(faces)})")
+        lo, hi = np.minimum(a, b), np.maximum(a, b)
+        key = lo * max(self.n_verts, 1) + hi
+        order = np.argsort(key, kind="stable")
+        skey = key[order]
+        new = np.empty(skey.size, dtype=bool)
+        new[:1] = True
+        new[1:] = skey[1:] != skey[:-1]
+        starts = np.flatnonzero(new)
+        corner_edge = np.empty(self.n_corners, dtype=INDEX)
+        corner_edge[order] = np.cumsum(new) - 1
+        count = np.diff(np.append(starts, skey.size))
+        edges = np.stack([lo[order[starts]], hi[order[starts]]], axis=1)
+
+        over = count > 2
+        if over.any():
+            e = edges[over][:3]
+            where = "; ".join(f"{u}-{v}" for u, v in e)
+            raise SubdivisionError(
+                f"non-manifold mesh: {int(over.sum())} edge(s) are shared by more than "
+                f"two faces (vertex pairs {where}{', ...' if over.sum() > 3 else ''})")
+
+        edge_corners = np.full((edges.shape[0], 2), -1, dtype=INDEX)
+        edge_corners[:, 0] = order[starts]
+        inner = count == 2
+        edge_corners[inner, 1] = order[starts[inner] + 1]
+        c0, c1 = edge_corners[inner, 0], edge_corners[inner, 1]
+        same_way = a[c0] == a[c1]
+        if same_way.any():
+            e = edges[inner][same_way][:3]
+            where = "; ".join(f"{u}-{v}" for u, v in e)
+            raise SubdivisionError(
+                f"inconsistent winding: {int(same_way.sum())} edge(s) join faces whose "
+                f"normals point opposite ways (vertex pairs {where}"
+                f"{', ...' if same_way.sum() > 3 else ''}); recalculate normals first")
+        twin = np.full(self.n_corners, -1, dtype=INDEX)
+        twin[c0], twin[c1] = c1, c0
+
+        self.edges = edges
+        self.corner_edge = corner_edge
+        self.edge_face_count = count
+        self.edge_corners = edge_corners
+        self.corner_twin = twin
+        self.boundary_edge = count == 1
+
+    def _build_vertex_counts(self):
+        v = self.n_verts
+        self.valence = np.bincount(self.edges.ravel(), minlength=v)
+        self.vert_face_count = np.bincount(self.corner_verts, minlength=v)
+        bnd = self.edges[self.boundary_edge].ravel()
+        bcount = np.bincount(bnd, minlength=v)
+        pinched = bcount > 2
+        if pinched.any():
+            raise SubdivisionError(
+                f"non-manifold mesh: {int(pinched.sum())} vertex(es) join more than one "
+                f"boundary (vertices {first_indices(pinched)})")
+        self.boundary_vert = bcount > 0
+
+    # -- derived quantities -----------------------------------------------
+    @property
+    def n_edges(self):
+        return self.edges.shape[0]
+
+    @property
+    def is_triangle_mesh(self):
+        return bool(np.all(self.face_sizes == 3))
+
+    def edge_opposite_verts(self):
+        """The vertex across each edge in each of its triangles.
+
+        Returns
+        -------
+        (E, 2) int
+            For each edge, the vertex opposite it in each of its faces
+            (triangles only; -1 where the edge has no second face).
+        """
+        ec = self.edge_corners
+        opp = np.full(ec.shape, -1, dtype=INDEX)
+        has = ec >= 0
+        opp[has] = self.corner_verts[self.corner_prev[ec[has]]]
+        return opp
+
+    def rotate(self, corners):
+        """Turn half-edges around their start vertex by one face.
+
+        For a corner ``c`` at vertex ``v`` this returns the corner at ``v`` in
+        the face across the edge that enters ``v`` in ``c``'s face, or -1 where
+        that edge is a boundary.  Repeating it visits the one-ring of ``v`` in
+        order, which is what the Butterfly scheme needs.
+
+        Parameters
+        ----------
+        corners : (k,) int
+
+        Returns
+        -------
+        (k,) int
+        """
+        corners = np.asarray(corners, dtype=INDEX)
+        out = np.full(corners.shape, -1, dtype=INDEX)
+        ok = corners >= 0
+        out[ok] = self.corner_twin[self.corner_prev[corners[ok]]]
+        return out
+
+    def vertex_corner(self):
+        """One corner at every vertex (-1 for loose vertices), preferring
+        corners whose incoming edge lies on the boundary so that rotation
+        from them sweeps the whole fan.
+
+        Returns
+        -------
+        (V,) int
+        """
+        out = np.full(self.n_verts, -1, dtype=INDEX)
+        out[self.corner_verts] = np.arange(self.n_corners, dtype=INDEX)
+        incoming_boundary = self.corner_twin[self.corner_prev] < 0
+        c = np.flatnonzero(incoming_boundary)
+        out[self.corner_verts[c]] = c
+        return out

@@ -1,0 +1,200 @@
+"""Normals, spherical averages and blending (pure numpy, no Blender)."""
+
+import numpy as np
+import pytest
+
+from meshes import cube, icosahedron, quad_grid, read_obj, triangle_grid
+from subdivision_shading.ops_subdiv import Settings, SubdivisionError, subdivide
+from subdivision_shading.ops_subdiv.normals import vertex_normals
+from subdivision_shading.ops_subdiv.topology import Topology
+
+
+def unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def test_cube_corner_normals_point_along_the_diagonals_for_every_weighting():
+    p, cv, fo = cube()
+    for weighting in ("ANGLE", "AREA", "UNIFORM"):
+        n = vertex_normals(Topology(8, cv, fo), p, weighting)
+        assert np.allclose(n, p / np.sqrt(3)), weighting
+
+
+def test_vertex_normal_weightings_match_hand_computed_values():
+    # vertex 0 has a 90 deg corner in triangle A (normal +z, area 1/2) and a
+    # 45 deg corner in triangle B (normal +x, area 1/2)
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 1, 1]], float)
+    topo = Topology(4, np.array([0, 1, 2, 0, 2, 3]), np.array([0, 3, 6]))
+    assert np.allclose(vertex_normals(topo, p, "ANGLE")[0], np.array([1, 0, 2]) / np.sqrt(5))
+    assert np.allclose(vertex_normals(topo, p, "UNIFORM")[0], np.array([1, 0, 1]) / np.sqrt(2))
+    assert np.allclose(vertex_normals(topo, p, "AREA")[0], np.array([1, 0, 1]) / np.sqrt(2))
+
+
+def level_by_level(p, cv, fo, scheme, n0, levels):
+    """Subdivided normals computed independently: each level pushes the previous
+    normals through the scheme as if they were positions, then normalizes."""
+    n = n0
+    for _ in range(levels):
+        step = subdivide(n, cv, fo, scheme=scheme, levels=1)
+        n, cv, fo = unit(step.positions), step.corner_verts, step.face_offsets
+    return n
+
+
+@pytest.mark.parametrize("scheme, name", [("LOOP", "hand_lowres.obj"),
+                                          ("BUTTERFLY", "hand_lowres.obj"),
+                                          ("CATMULL_CLARK", "spot_control_mesh.obj")])
+def test_linear_normals_are_normalized_stencil_sums_level_by_level(scheme, name):
+    p, cv, fo = read_obj(name)
+    n0 = vertex_normals(Topology(p.shape[0], cv, fo), p, "ANGLE")
+    r = subdivide(p, cv, fo, scheme=scheme, levels=3, normal_level=0)
+    assert np.allclose(r.subdivided_normals, level_by_level(p, cv, fo, scheme, n0, 3), atol=1e-12)
+
+
+def test_normal_level_1_starts_from_the_level_1_surface_normals():
+    p, cv, fo = read_obj("spot_control_mesh.obj")
+    one = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=1)
+    r = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=3, normal_level=1)
+    n1 = one.surface_normals
+    expected = level_by_level(one.positions, one.corner_verts, one.face_offsets,
+                              "CATMULL_CLARK", n1, 2)
+    assert np.allclose(r.subdivided_normals, expected, atol=1e-12)
+
+
+def test_normal_level_equal_to_levels_gives_the_surface_normals():
+    r = subdivide(*icosahedron(), scheme="LOOP", levels=2, normal_level=2)
+    assert np.allclose(r.normals, r.surface_normals)
+
+
+def bumpy_icosahedron():
+    """An icosahedron with every vertex moved radially: coarse and asymmetric."""
+    p, cv, fo = icosahedron()
+    scale = 1 + 0.6 * np.random.default_rng(7).random(12)
+    return p * scale[:, None], cv, fo
+
+
+def log_map(base, n):
+    """Independent log map: direction of n in base's tangent plane, length = angle."""
+    angle = np.arccos(np.clip(n @ base, -1, 1))
+    t = n - (n @ base) * base
+    s = np.linalg.norm(t)
+    return np.zeros(3) if s < 1e-15 else angle * t / s
+
+
+@pytest.mark.parametrize("scheme", ["LOOP", "BUTTERFLY"])
+def test_spherical_average_satisfies_the_buss_fillmore_fixed_point(scheme):
+    p, cv, fo = bumpy_icosahedron()
+    tol = 1e-10
+    r = subdivide(p, cv, fo, scheme=scheme, levels=1, averaging="SPHERICAL",
+                  spherical_tolerance=tol, spherical_iterations=200)
+    n0 = vertex_normals(Topology(12, cv, fo), p, "ANGLE")
+    table = r.levels[0].stencil
+    worst = 0.0
+    for row in range(table.n_rows):
+        m = r.subdivided_normals[row]
+        s = sum(w * log_map(m, n0[c]) for c, w in table.row(row).items())
+        worst = max(worst, np.linalg.norm(s))
+    assert worst < 1e-8
+    assert r.spherical_iterations > 1
+
+
+def test_spherical_and_linear_averages_differ_on_a_coarse_mesh():
+    lin = subdivide(*bumpy_icosahedron(), scheme="LOOP", levels=1)
+    sph = subdivide(*bumpy_icosahedron(), scheme="LOOP", levels=1, averaging="SPHERICAL")
+    gap = np.arccos(np.clip(np.sum(lin.subdivided_normals * sph.subdivided_normals, 1), -1, 1))
+    assert gap.max() > 1e-3
+
+
+def test_spherical_average_of_two_normals_is_the_geodesic_midpoint():
+    # a two-triangle strip: the boundary edge point averages its two end normals 1/2, 1/2
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.0]])
+    cv, fo = np.array([0, 1, 2, 1, 3, 2]), np.array([0, 3, 6])
+    n0 = unit(np.array([[0, 0, 1], [1, 0, 1], [0, 1, 1], [1, 1, 3.0]]))
+    r = subdivide(p, cv, fo, scheme="LOOP", levels=1, normal_weighting="CUSTOM",
+                  base_normals=n0, averaging="SPHERICAL", spherical_tolerance=1e-12)
+    new01 = 4  # edges are numbered in sorted order: (0, 1) first, after the 4 old vertices
+    assert np.allclose(r.subdivided_normals[new01], unit(n0[0] + n0[1]), atol=1e-9)
+
+
+def test_normals_are_unit_length_and_finite():
+    for scheme, mesh in (("LOOP", icosahedron()), ("BUTTERFLY", triangle_grid(3, 3)),
+                         ("CATMULL_CLARK", read_obj("mixedFaring.obj"))):
+        r = subdivide(*mesh, scheme=scheme, levels=2, averaging="SPHERICAL")
+        for n in (r.normals, r.subdivided_normals, r.surface_normals):
+            assert np.all(np.isfinite(n))
+            assert np.allclose(np.linalg.norm(n, axis=1), 1)
+
+
+def test_blend_factor_0_gives_the_surface_normals():
+    r = subdivide(*read_obj("spot_control_mesh.obj"), levels=2, blend_factor=0.0)
+    assert np.allclose(r.normals, r.surface_normals)
+    assert not np.allclose(r.subdivided_normals, r.surface_normals, atol=1e-3)
+
+
+def test_blend_factor_1_with_all_gives_the_subdivided_normals():
+    r = subdivide(*read_obj("spot_control_mesh.obj"), levels=2, blend_factor=1.0)
+    assert np.allclose(r.normals, r.subdivided_normals)
+
+
+def test_negative_blend_factor_extrapolates_away_from_the_subdivided_normals():
+    r = subdivide(*read_obj("spot_control_mesh.obj"), levels=2, blend_factor=-1.0)
+    expected = unit(2 * r.surface_normals - r.subdivided_normals)
+    assert np.allclose(r.normals, expected)
+
+
+def test_irregular_blend_weights_are_1_at_extraordinary_vertices_only():
+    p, cv, fo = triangle_grid(6, 6)  # boundary corners have valence 2 or 3: irregular
+    r = subdivide(p, cv, fo, scheme="LOOP", levels=1, blend_source="IRREGULAR")
+    b0 = r.blend_weights[: p.shape[0]]
+    corners = [0, 6, 42, 48]
+    assert np.all(b0[corners] == 1)
+    assert b0[3 * 7 + 3] == 0 and b0[3] == 0  # interior valence 6, boundary valence 4
+
+
+def test_irregular_blend_weights_include_catmull_clark_face_points_of_ngons():
+    # a 4x4 quad grid whose top-right quad (18, 19, 24, 23) is cut to the triangle
+    # (18, 19, 23): its corners keep regular valences (4 inside, 3 on the border),
+    # so only the rule for non-quad face points can make its face point 1
+    p, cv, fo = quad_grid(4, 4)
+    cv = np.concatenate([cv[:-4], [18, 19, 23]])
+    fo = np.append(fo[:-1], cv.size)
+    r = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=1, blend_source="IRREGULAR")
+    assert r.blend_weights[[18, 19, 23]].tolist() == [0, 0, 0]
+    face_point = r.positions.shape[0] - 16  # the face points are the last 16 vertices
+    assert r.blend_weights[face_point + 15] == 1
+    assert r.blend_weights[face_point + 5] == 0
+
+
+def test_attribute_blend_weights_are_clamped_and_interpolated_linearly():
+    p, cv, fo = triangle_grid(2, 1)
+    w = np.array([2.0, 0, 0, 0, 0, -1])
+    r = subdivide(p, cv, fo, scheme="LOOP", levels=1, blend_source="ATTRIBUTE", blend_weights=w)
+    assert r.blend_weights[0] == 1 and r.blend_weights[5] == 0
+    new01 = 6  # edge (0, 1) is the first edge
+    assert r.blend_weights[new01] == pytest.approx(0.5)
+
+
+def test_custom_base_normals_are_carried_through():
+    p, cv, fo = icosahedron()
+    up = np.tile([0.0, 0.0, 1.0], (12, 1))
+    r = subdivide(p, cv, fo, scheme="LOOP", levels=2, normal_weighting="CUSTOM", base_normals=up)
+    assert np.allclose(r.subdivided_normals, [0, 0, 1])
+
+
+def test_custom_normals_need_normal_level_0():
+    with pytest.raises(SubdivisionError, match="normal_level must be 0"):
+        Settings(normal_weighting="CUSTOM", levels=2, normal_level=1)
+
+
+def test_custom_normals_need_base_normals():
+    with pytest.raises(SubdivisionError, match="base_normals are needed"):
+        subdivide(*cube(), normal_weighting="CUSTOM")
+
+
+def test_flat_geometry_stays_on_the_coarse_faces_while_normals_are_smooth():
+    p, cv, fo = cube()
+    r = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=3, geometry="FLAT")
+    assert np.allclose(np.abs(r.positions).max(axis=1), 1.0)
+    # surface normals are the six face normals; subdivided ones vary smoothly
+    # surface normals: 6 face, 12 edge and 8 corner directions
+    assert np.unique(np.round(r.surface_normals, 9), axis=0).shape[0] == 26
+    assert np.unique(np.round(r.normals, 6), axis=0).shape[0] > 100
