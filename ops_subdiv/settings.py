@@ -61,7 +61,7 @@ class Settings:
     normal_level: int = 0
     normal_weighting: str = "ANGLE"
     averaging: str = "LINEAR"
-    spherical_tolerance: float = 1e-7
+    spherical_tolerance: float = 1e-6
     spherical_iterations: int = 20
     blend_source: str = "ALL"
     blend_interpolation: str = "LINEAR"

@@ -1,0 +1,102 @@
+"""The one place for differences between Blender versions (4.2 and later).
+
+Custom normals
+    Blender 4.5 and later take custom normals as a generic attribute named
+    ``custom_normal``; a ``FLOAT_VECTOR`` attribute on the ``POINT`` domain
+    stores the exact float normals.  Blender 4.2 - 4.4 only have the compressed
+    corner layer set by ``Mesh.normals_split_custom_set_from_vertices``
+    (about half a degree of error).  The choice is made by feature: the
+    attribute is written, and if Blender does not take it as custom normals
+    (``Mesh.has_custom_normals`` stays False) it is removed again and the older
+    function is used.
+
+Normals
+    ``Mesh.corner_normals`` and ``Mesh.vertex_normals`` exist in every
+    supported version; they are read here so that a future change has one
+    place to go.
+"""
+
+import numpy as np
+
+CUSTOM_NORMAL_ATTRIBUTE = "custom_normal"
+
+
+def _read_vectors(collection, count):
+    """Read the ``vector`` property of a collection into a (count, 3) array."""
+    values = np.empty(count * 3, dtype=np.float32)
+    collection.foreach_get("vector", values)
+    return values.reshape(count, 3)
+
+
+def read_corner_normals(mesh):
+    """The mesh's shading normal of every face corner.
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+
+    Returns
+    -------
+    (C, 3) float32 array
+        Includes custom normals when the mesh has them.
+    """
+    return _read_vectors(mesh.corner_normals, len(mesh.loops))
+
+
+def read_vertex_normals(mesh):
+    """The mesh's vertex normals.
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+
+    Returns
+    -------
+    (V, 3) float32 array
+    """
+    return _read_vectors(mesh.vertex_normals, len(mesh.vertices))
+
+
+def _remove_custom_normal_attribute(mesh):
+    """Remove the ``custom_normal`` attribute if the mesh has one."""
+    attribute = mesh.attributes.get(CUSTOM_NORMAL_ATTRIBUTE)
+    if attribute is not None:
+        mesh.attributes.remove(attribute)
+
+
+def _set_custom_normal_attribute(mesh, normals):
+    """Store exact per-vertex custom normals as an attribute (Blender 4.5+).
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+    normals : (V, 3) float32 C-contiguous array
+
+    Returns
+    -------
+    bool
+        True if Blender took the attribute as custom normals; otherwise the
+        attribute has been removed again and nothing changed.
+    """
+    _remove_custom_normal_attribute(mesh)
+    attribute = mesh.attributes.new(CUSTOM_NORMAL_ATTRIBUTE, 'FLOAT_VECTOR', 'POINT')
+    attribute.data.foreach_set("vector", normals.ravel())
+    if mesh.has_custom_normals:
+        return True
+    _remove_custom_normal_attribute(mesh)
+    return False
+
+
+def set_custom_normals(mesh, vertex_normals):
+    """Give the mesh one custom normal per vertex.
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+        Its faces should be smooth so the normals are not split.
+    vertex_normals : (V, 3) array_like
+        Unit normals, one per vertex.
+    """
+    normals = np.ascontiguousarray(vertex_normals, dtype=np.float32)
+    if not _set_custom_normal_attribute(mesh, normals):
+        mesh.normals_split_custom_set_from_vertices(normals)

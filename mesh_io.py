@@ -1,0 +1,474 @@
+"""Reading a Blender mesh into flat arrays for the engine, and writing the result.
+
+Everything goes through ``foreach_get`` / ``foreach_set`` with contiguous
+numpy arrays of Blender's own dtypes; the only Python loop over elements is
+:func:`read_vertex_group`, because Blender has no bulk access to vertex-group
+weights.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import compat
+
+POSITION = "position"
+CORNER_VERT = ".corner_vert"
+CORNER_EDGE = ".corner_edge"
+MATERIAL_INDEX = "material_index"
+
+#: Attributes this add-on reads, rewrites or clears on purpose; any other
+#: user attribute (not starting with ".") is lost and reported as such.
+HANDLED_ATTRIBUTES = frozenset({
+    POSITION, MATERIAL_INDEX, compat.CUSTOM_NORMAL_ATTRIBUTE,
+    "sharp_face", "sharp_edge",
+})
+
+
+class BlendWeightsError(ValueError):
+    """The blend attribute is missing or of the wrong kind (user-ready message)."""
+
+
+@dataclass
+class UVMap:
+    """One UV map: its name, values per corner and active flags."""
+
+    name: str
+    values: np.ndarray  # (C, 2) float32
+    active: bool
+    active_render: bool
+
+
+@dataclass
+class MeshInput:
+    """A mesh as the engine gets it, with the data carried along.
+
+    ``corner_verts`` / ``face_offsets`` are the engine's input faces, which
+    are the mesh's triangles when the mesh was triangulated; ``material_index``
+    (per engine face) and the UV values (per engine corner) follow them.
+    """
+
+    positions: np.ndarray  # (V, 3) float32
+    corner_verts: np.ndarray  # (C, ) int32
+    face_offsets: np.ndarray  # (F + 1, ) int32
+    material_index: np.ndarray | None  # (F, ) int32
+    uv_maps: list  # of UVMap
+    n_faces: int  # faces of the Blender mesh
+    n_triangulated: int  # faces with more than 3 corners that were triangulated
+
+
+@dataclass
+class MeshOutput:
+    """Everything written back to the mesh, ready for ``foreach_set``."""
+
+    positions: np.ndarray  # (V' * 3, ) float32
+    corner_verts: np.ndarray  # (C', ) int32
+    loop_starts: np.ndarray  # (F', ) int32
+    material_index: np.ndarray | None  # (F', ) int32
+    uv_maps: list  # of UVMap, values per output corner
+    normals: np.ndarray  # (V', 3) float32
+    blend_weights: np.ndarray | None  # (V', ) float32, or None to not store
+
+
+def _get(collection, prop, count, width, dtype):
+    """``foreach_get`` a property into a new flat array of ``count * width``."""
+    values = np.empty(count * width, dtype=dtype)
+    collection.foreach_get(prop, values)
+    return values
+
+
+def _set(collection, prop, values, dtype):
+    """``foreach_set`` a property from any array, converted to a flat ``dtype`` array."""
+    collection.foreach_set(prop, np.ascontiguousarray(values, dtype=dtype).ravel())
+
+
+def read_topology(mesh):
+    """Positions and faces of a mesh.
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+
+    Returns
+    -------
+    positions : (V, 3) float32 array
+    corner_verts : (C, ) int32 array
+    face_offsets : (F + 1, ) int32 array
+        Start corner of every face, then C.
+    """
+    n_verts, n_corners, n_faces = len(mesh.vertices), len(mesh.loops), len(mesh.polygons)
+    positions = _get(mesh.attributes[POSITION].data, "vector", n_verts, 3, np.float32)
+    corner_verts = _get(mesh.attributes[CORNER_VERT].data, "value", n_corners, 1, np.int32)
+    face_offsets = np.empty(n_faces + 1, dtype=np.int32)
+    mesh.polygons.foreach_get("loop_start", face_offsets[:-1])
+    face_offsets[-1] = n_corners
+    return positions.reshape(n_verts, 3), corner_verts, face_offsets
+
+
+def read_material_index(mesh):
+    """The material index of every face, or None if the mesh has none stored.
+
+    Returns
+    -------
+    (F, ) int32 array or None
+    """
+    attribute = mesh.attributes.get(MATERIAL_INDEX)
+    if attribute is None or attribute.domain != 'FACE':
+        return None
+    return _get(attribute.data, "value", len(mesh.polygons), 1, np.int32)
+
+
+def read_uv_maps(mesh):
+    """Every UV map of the mesh with its active / active-render flags.
+
+    Returns
+    -------
+    list of UVMap
+        Values are (C, 2) float32, read through the FLOAT2 corner attribute.
+    """
+    active = mesh.uv_layers.active
+    active_name = active.name if active is not None else None
+    n_corners = len(mesh.loops)
+    return [
+        UVMap(
+            name=layer.name,
+            values=_get(mesh.attributes[layer.name].data, "vector",
+                        n_corners, 2, np.float32).reshape(n_corners, 2),
+            active=layer.name == active_name,
+            active_render=layer.active_render,
+        )
+        for layer in mesh.uv_layers
+    ]
+
+
+def read_loop_triangles(mesh):
+    """Blender's own triangulation of the mesh (the mesh is not modified).
+
+    Returns
+    -------
+    tri_corners : (T, 3) int32 array
+        The three corners (loop indices) of every triangle.
+    tri_faces : (T, ) int32 array
+        The face each triangle comes from.
+    """
+    mesh.calc_loop_triangles()
+    n_tris = len(mesh.loop_triangles)
+    tri_corners = _get(mesh.loop_triangles, "loops", n_tris, 3, np.int32)
+    tri_faces = _get(mesh.loop_triangles, "polygon_index", n_tris, 1, np.int32)
+    return tri_corners.reshape(n_tris, 3), tri_faces
+
+
+def triangulated(mesh_input, tri_corners, tri_faces):
+    """Replace the faces of a mesh input by triangles, carrying the data along.
+
+    Parameters
+    ----------
+    mesh_input : MeshInput
+    tri_corners : (T, 3) int array
+        Input corners of every triangle.
+    tri_faces : (T, ) int array
+        Input face of every triangle.
+
+    Returns
+    -------
+    MeshInput
+        Engine faces are the triangles; ``n_triangulated`` counts the input
+        faces with more than three corners.
+    """
+    corners = tri_corners.ravel()
+    face_sizes = np.diff(mesh_input.face_offsets)
+    material = mesh_input.material_index
+    return MeshInput(
+        positions=mesh_input.positions,
+        corner_verts=mesh_input.corner_verts[corners],
+        face_offsets=np.arange(0, corners.size + 1, 3, dtype=np.int32),
+        material_index=None if material is None else material[tri_faces],
+        uv_maps=[
+            UVMap(uv.name, uv.values[corners], uv.active, uv.active_render)
+            for uv in mesh_input.uv_maps
+        ],
+        n_faces=mesh_input.n_faces,
+        n_triangulated=int(np.count_nonzero(face_sizes > 3)),
+    )
+
+
+def read_mesh(mesh, triangles_only):
+    """Read a mesh for the engine.
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+    triangles_only : bool
+        The scheme needs triangles: faces with more than three corners are
+        triangulated with Blender's own triangulation.
+
+    Returns
+    -------
+    MeshInput
+    """
+    positions, corner_verts, face_offsets = read_topology(mesh)
+    mesh_input = MeshInput(
+        positions=positions,
+        corner_verts=corner_verts,
+        face_offsets=face_offsets,
+        material_index=read_material_index(mesh),
+        uv_maps=read_uv_maps(mesh),
+        n_faces=len(mesh.polygons),
+        n_triangulated=0,
+    )
+    if triangles_only and np.any(np.diff(face_offsets) > 3):
+        mesh_input = triangulated(mesh_input, *read_loop_triangles(mesh))
+    return mesh_input
+
+
+def average_per_vertex(corner_verts, corner_values, n_verts):
+    """Sum corner vectors per vertex and normalize.
+
+    Parameters
+    ----------
+    corner_verts : (C, ) int array
+    corner_values : (C, 3) array
+    n_verts : int
+
+    Returns
+    -------
+    normals : (V, 3) float64 array
+        Unit vectors; zero rows where the sum vanishes (unused vertex, or
+        corner normals that cancel out).
+    valid : (V, ) bool array
+        Where ``normals`` is a unit vector.
+    """
+    sums = np.stack([
+        np.bincount(corner_verts, weights=corner_values[:, axis], minlength=n_verts)
+        for axis in range(3)
+    ], axis=1)
+    lengths = np.linalg.norm(sums, axis=1)
+    valid = lengths > 1e-12
+    normals = np.zeros_like(sums)
+    normals[valid] = sums[valid] / lengths[valid, None]
+    return normals, valid
+
+
+def read_base_normals(mesh):
+    """Per-vertex base normals from the mesh's corner (custom) normals.
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+
+    Returns
+    -------
+    normals : (V, 3) float64 array
+        The corner normals averaged per vertex; where they cancel out, the
+        mesh's vertex normal.
+    had_custom : bool
+        False when the mesh has no custom normals (its own normals were used).
+    """
+    _, corner_verts, _ = read_topology(mesh)
+    normals, valid = average_per_vertex(
+        corner_verts, compat.read_corner_normals(mesh), len(mesh.vertices))
+    if not valid.all():
+        normals[~valid] = compat.read_vertex_normals(mesh)[~valid]
+    return normals, bool(mesh.has_custom_normals)
+
+
+def read_vertex_group(mesh, group_index):
+    """Weights of one vertex group for every vertex (0 where not in the group).
+
+    This is the one Python loop over vertices: Blender has no bulk access
+    to vertex-group weights.
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+    group_index : int
+
+    Returns
+    -------
+    (V, ) float64 array
+    """
+    weights = np.zeros(len(mesh.vertices))
+    for vertex in mesh.vertices:
+        for element in vertex.groups:
+            if element.group == group_index:
+                weights[vertex.index] = element.weight
+    return weights
+
+
+def read_blend_weights(obj, mesh, name):
+    """Blend weights from a float point attribute or a vertex group.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+        Owner of the vertex groups.
+    mesh : bpy.types.Mesh
+    name : str
+
+    Returns
+    -------
+    (V, ) float array
+
+    Raises
+    ------
+    BlendWeightsError
+        If there is neither a float point attribute nor a vertex group of
+        that name.
+    """
+    if not name:
+        raise BlendWeightsError(
+            "Blend Source is Attribute but no Blend Attribute is set")
+    attribute = mesh.attributes.get(name)
+    if attribute is not None and attribute.domain == 'POINT' and attribute.data_type == 'FLOAT':
+        return _get(attribute.data, "value", len(mesh.vertices), 1, np.float32)
+    group = obj.vertex_groups.get(name)
+    if group is not None:
+        return read_vertex_group(mesh, group.index)
+    if attribute is not None:
+        raise BlendWeightsError(
+            f"'{obj.name}': blend attribute '{name}' is a {attribute.data_type} attribute "
+            f"on the {attribute.domain} domain; expected a float point attribute "
+            f"(FLOAT on POINT) or a vertex group")
+    raise BlendWeightsError(
+        f"'{obj.name}' has no float point attribute or vertex group named '{name}'")
+
+
+def dropped_data(mesh, has_vertex_groups):
+    """Names of the mesh data that subdivision does not carry over.
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+    has_vertex_groups : bool
+        Whether an object of this mesh has vertex groups (their weights are lost).
+
+    Returns
+    -------
+    list of str
+        User attributes other than positions, material indices, UV maps and
+        normals / sharpness, then ``"vertex group weights"`` and the number of
+        loose edges, if any.
+    """
+    uv_names = {layer.name for layer in mesh.uv_layers}
+    names = [
+        attribute.name for attribute in mesh.attributes
+        if not attribute.name.startswith(".")
+        and attribute.name not in HANDLED_ATTRIBUTES
+        and attribute.name not in uv_names
+    ]
+    if has_vertex_groups:
+        names.append("vertex group weights")
+    loose = count_loose_edges(mesh)
+    if loose:
+        names.append(f"{loose} loose edge{'s' if loose > 1 else ''}")
+    return names
+
+
+def count_loose_edges(mesh):
+    """Number of edges that belong to no face (they are not kept).
+
+    Returns
+    -------
+    int
+    """
+    if len(mesh.edges) == 0:
+        return 0
+    corner_edge = _get(mesh.attributes[CORNER_EDGE].data, "value", len(mesh.loops), 1, np.int32)
+    used = np.zeros(len(mesh.edges), dtype=bool)
+    used[corner_edge] = True
+    return int(np.count_nonzero(~used))
+
+
+def build_output(mesh_input, result, store_blend_weights):
+    """Turn an engine result into the arrays written to the mesh.
+
+    Parameters
+    ----------
+    mesh_input : MeshInput
+        What the engine got (material per engine face, UVs per engine corner).
+    result : ops_subdiv result
+    store_blend_weights : bool
+
+    Returns
+    -------
+    MeshOutput
+    """
+    material = mesh_input.material_index
+    uv_maps = mesh_input.uv_maps
+    uv_out = []
+    if uv_maps:
+        stacked = np.concatenate([uv.values for uv in uv_maps], axis=1)
+        interpolated = np.asarray(result.interpolate_corners(stacked), dtype=np.float32)
+        uv_out = [
+            UVMap(uv.name, np.ascontiguousarray(interpolated[:, 2 * i:2 * i + 2]),
+                  uv.active, uv.active_render)
+            for i, uv in enumerate(uv_maps)
+        ]
+    return MeshOutput(
+        positions=np.ascontiguousarray(result.positions, dtype=np.float32).ravel(),
+        corner_verts=np.ascontiguousarray(result.corner_verts, dtype=np.int32),
+        loop_starts=np.ascontiguousarray(result.face_offsets[:-1], dtype=np.int32),
+        material_index=None if material is None else material[result.face_origin],
+        uv_maps=uv_out,
+        normals=np.ascontiguousarray(result.normals, dtype=np.float32),
+        blend_weights=(np.ascontiguousarray(result.blend_weights, dtype=np.float32)
+                       if store_blend_weights else None),
+    )
+
+
+def _write_topology(mesh, output):
+    """Replace the geometry of the mesh by the output's vertices and faces."""
+    n_verts = output.positions.size // 3
+    mesh.clear_geometry()
+    mesh.vertices.add(n_verts)
+    mesh.loops.add(output.corner_verts.size)
+    mesh.polygons.add(output.loop_starts.size)
+    _set(mesh.attributes[POSITION].data, "vector", output.positions, np.float32)
+    _set(mesh.attributes[CORNER_VERT].data, "value", output.corner_verts, np.int32)
+    _set(mesh.polygons, "loop_start", output.loop_starts, np.int32)
+    mesh.update(calc_edges=True)
+
+
+def _write_uv_maps(mesh, uv_maps):
+    """Recreate UV maps by name with their values and active flags."""
+    layers = []
+    for uv in uv_maps:
+        layer = mesh.uv_layers.new(name=uv.name, do_init=False)
+        _set(mesh.attributes[layer.name].data, "vector", uv.values, np.float32)
+        layers.append(layer.name)
+    for uv, name in zip(uv_maps, layers):
+        layer = mesh.uv_layers[name]
+        if uv.active:
+            mesh.uv_layers.active = layer
+        if uv.active_render:
+            layer.active_render = True
+
+
+def _write_attribute(mesh, name, data_type, domain, prop, values):
+    """Create a generic attribute (replacing one of that name) and fill it."""
+    existing = mesh.attributes.get(name)
+    if existing is not None:
+        mesh.attributes.remove(existing)
+    attribute = mesh.attributes.new(name, data_type, domain)
+    _set(attribute.data, prop, values, np.float32 if data_type == 'FLOAT' else np.int32)
+
+
+def write_mesh(mesh, output, blend_attribute_name):
+    """Write the subdivided mesh in place (name, materials and users are kept).
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+    output : MeshOutput
+    blend_attribute_name : str
+        Name of the float point attribute for ``output.blend_weights``.
+    """
+    _write_topology(mesh, output)
+    if output.material_index is not None:
+        _write_attribute(mesh, MATERIAL_INDEX, 'INT', 'FACE', "value", output.material_index)
+    _write_uv_maps(mesh, output.uv_maps)
+    if output.blend_weights is not None:
+        _write_attribute(mesh, blend_attribute_name, 'FLOAT', 'POINT', "value",
+                         output.blend_weights)
+    compat.set_custom_normals(mesh, output.normals)
+    mesh.update()

@@ -1,0 +1,68 @@
+"""The Subdivision Shading panel in the 3D View sidebar."""
+
+import bpy
+
+
+def draw_settings(layout, props):
+    """Lay out the Subdivision Shading properties.
+
+    Used by the sidebar panel (an object's stored settings) and by the
+    operator's redo panel (the operator's own properties).
+
+    Parameters
+    ----------
+    layout : bpy.types.UILayout
+    props : properties.SettingsMixin
+    """
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+
+    col = layout.column()
+    col.prop(props, "scheme")
+    col.prop(props, "levels")
+    col.prop(props, "geometry")
+    row = col.row()
+    row.active = props.scheme == 'CATMULL_CLARK'
+    row.prop(props, "boundary_smooth")
+
+    col = layout.column(heading="Normals")
+    col.prop(props, "normal_level")
+    col.prop(props, "normal_weighting")
+    col.prop(props, "averaging")
+    sub = col.column()
+    sub.active = props.averaging == 'SPHERICAL'
+    sub.prop(props, "spherical_tolerance")
+    sub.prop(props, "spherical_iterations")
+
+    col = layout.column(heading="Blend")
+    col.prop(props, "blend_source")
+    row = col.row()
+    row.active = props.blend_source == 'ATTRIBUTE'
+    row.prop(props, "blend_attribute", icon='GROUP_VERTEX')
+    col.prop(props, "blend_interpolation")
+    col.prop(props, "blend_factor")
+    col.prop(props, "store_blend_weights")
+
+
+class VIEW3D_PT_subdivision_shading(bpy.types.Panel):
+    """Settings of the active object and the button that applies them."""
+
+    bl_space_type = 'VIEW_3D'
+    bl_region_type = 'UI'
+    bl_category = "Subdivision Shading"
+    bl_label = "Subdivision Shading"
+
+    def draw(self, context):
+        """Draw the active mesh object's settings and the Apply button."""
+        layout = self.layout
+        obj = context.object
+        if obj is None or obj.type != 'MESH':
+            layout.label(text="Select a mesh object", icon='INFO')
+            return
+        draw_settings(layout, obj.subdivision_shading)
+        layout.separator()
+        layout.operator("object.subdivision_shading", text="Apply")
+
+
+register, unregister = bpy.utils.register_classes_factory(
+    (VIEW3D_PT_subdivision_shading,))

@@ -1,0 +1,297 @@
+"""Subdivision Shading settings, declared once for the operator and the object.
+
+:class:`SettingsMixin` holds the annotated properties.  The operator
+``OBJECT_OT_subdivision_shading`` and the property group
+:class:`SubdivisionShadingSettings` (stored at ``Object.subdivision_shading``)
+both inherit from it, so the two always have the same names and defaults.
+"""
+
+import dataclasses
+
+import bpy
+from bpy.props import (
+    BoolProperty,
+    EnumProperty,
+    FloatProperty,
+    IntProperty,
+    PointerProperty,
+    StringProperty,
+)
+
+from .ops_subdiv import Settings
+
+#: Name of the float point attribute written when ``store_blend_weights`` is on.
+BLEND_WEIGHTS_ATTRIBUTE = "subdivision_shading_blend"
+
+# Operator properties are not remembered between calls, so a script that
+# calls the operator with EXEC gets the defaults for what it leaves out
+# (the UI path copies the object's stored settings in ``invoke``).  On the
+# property group the option changes nothing: the values are saved in files.
+_OPTIONS = {'SKIP_SAVE'}
+
+SCHEME_ITEMS = (
+    ('LOOP', "Loop",
+     "Loop subdivision: approximating, for triangles "
+     "(other faces are triangulated first)"),
+    ('BUTTERFLY', "Butterfly",
+     "Modified Butterfly subdivision: interpolating, for triangles "
+     "(other faces are triangulated first)"),
+    ('CATMULL_CLARK', "Catmull-Clark",
+     "Catmull-Clark subdivision: any polygons in, quads out"),
+)
+
+NORMAL_WEIGHTING_ITEMS = (
+    ('ANGLE', "Angle",
+     "Weight each face normal by the face's corner angle at the vertex"),
+    ('AREA', "Area", "Weight each face normal by the face's area"),
+    ('UNIFORM', "Uniform", "Give every face around the vertex the same weight"),
+    ('CUSTOM', "Custom",
+     "Use the mesh's existing custom (corner) normals, averaged per vertex; "
+     "only with Normal Level 0"),
+)
+
+AVERAGING_ITEMS = (
+    ('LINEAR', "Linear",
+     "Normalize the weighted sum of the normals"),
+    ('SPHERICAL', "Spherical",
+     "Buss-Fillmore spherical average of the normals (paper section 3), "
+     "found iteratively"),
+)
+
+BLEND_SOURCE_ITEMS = (
+    ('ALL', "All", "Use the subdivided normals everywhere"),
+    ('IRREGULAR', "Irregular",
+     "Use the subdivided normals only around irregular (extraordinary) "
+     "vertices, the surface normals elsewhere"),
+    ('ATTRIBUTE', "Attribute",
+     "Per-vertex blend weights from a float point attribute or a vertex group"),
+)
+
+BLEND_INTERPOLATION_ITEMS = (
+    ('LINEAR', "Linear",
+     "Interpolate the blend weights linearly over the coarse faces"),
+    ('SUBDIVISION', "Subdivision",
+     "Subdivide the blend weights with the same masks as the positions"),
+)
+
+BOUNDARY_SMOOTH_ITEMS = (
+    ('ALL', "All", "Smooth boundaries, including corners"),
+    ('PRESERVE_CORNERS', "Keep Corners",
+     "Smooth boundaries, but corners are kept sharp"),
+)
+
+GEOMETRY_ITEMS = (
+    ('SMOOTH', "Smooth", "Subdivide the positions with the scheme"),
+    ('FLAT', "Flat",
+     "Keep the positions on the coarse faces (linear interpolation) and "
+     "subdivide only the normals (paper Fig. 8)"),
+)
+
+
+def blend_attribute_candidates(obj):
+    """List the names that can serve as blend weights on an object.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object or None
+
+    Returns
+    -------
+    list of (str, str)
+        ``(name, description)`` for every float point attribute that is not
+        internal (name starting with ``.``) and every vertex group.
+    """
+    if obj is None or obj.type != 'MESH':
+        return []
+    candidates = [
+        (attribute.name, "Float point attribute")
+        for attribute in obj.data.attributes
+        if attribute.domain == 'POINT' and attribute.data_type == 'FLOAT'
+        and not attribute.name.startswith(".")
+    ]
+    candidates += [(group.name, "Vertex group") for group in obj.vertex_groups]
+    return candidates
+
+
+def _search_blend_attribute(_props, context, _edit_text):
+    """Search callback of ``blend_attribute``: candidates on the active object."""
+    return blend_attribute_candidates(getattr(context, "object", None))
+
+
+class SettingsMixin:
+    """The annotated Subdivision Shading properties, shared by operator and object."""
+
+    scheme: EnumProperty(
+        name="Scheme",
+        description="Subdivision scheme for positions and normals",
+        items=SCHEME_ITEMS,
+        default='CATMULL_CLARK',
+        options=_OPTIONS,
+    )
+    levels: IntProperty(
+        name="Levels",
+        description="Number of subdivision steps",
+        default=2, min=1, soft_max=5, max=8,
+        options=_OPTIONS,
+    )
+    normal_level: IntProperty(
+        name="Normal Level",
+        description=(
+            "Subdivision level at which the base normals are computed from the "
+            "faces, then subdivided like positions from there on; the paper "
+            "found 1 often looks best. Must not exceed Levels"
+        ),
+        default=0, min=0, max=8,
+        options=_OPTIONS,
+    )
+    normal_weighting: EnumProperty(
+        name="Normal Weighting",
+        description="How face normals are weighted into the base vertex normals",
+        items=NORMAL_WEIGHTING_ITEMS,
+        default='ANGLE',
+        options=_OPTIONS,
+    )
+    averaging: EnumProperty(
+        name="Averaging",
+        description="How the subdivision masks average normals",
+        items=AVERAGING_ITEMS,
+        default='LINEAR',
+        options=_OPTIONS,
+    )
+    spherical_tolerance: FloatProperty(
+        name="Tolerance",
+        description="Angle (radians) at which the spherical average stops iterating",
+        default=1e-6, min=1e-9, max=1e-2, precision=6,
+        options=_OPTIONS,
+    )
+    spherical_iterations: IntProperty(
+        name="Iterations",
+        description="Maximum number of iterations of the spherical average",
+        default=20, min=1, max=200,
+        options=_OPTIONS,
+    )
+    blend_source: EnumProperty(
+        name="Blend Source",
+        description=(
+            "Where the subdivided normals are blended with the normals of the "
+            "subdivided surface"
+        ),
+        items=BLEND_SOURCE_ITEMS,
+        default='ALL',
+        options=_OPTIONS,
+    )
+    blend_attribute: StringProperty(
+        name="Blend Attribute",
+        description="Float point attribute or vertex group holding the blend weights",
+        default="",
+        search=_search_blend_attribute,
+        search_options={'SORT', 'SUGGESTION'},
+        options=_OPTIONS,
+    )
+    blend_interpolation: EnumProperty(
+        name="Blend Interpolation",
+        description="How the blend weights are carried to the subdivided vertices",
+        items=BLEND_INTERPOLATION_ITEMS,
+        default='LINEAR',
+        options=_OPTIONS,
+    )
+    blend_factor: FloatProperty(
+        name="Blend Factor",
+        description=(
+            "1 gives subdivision shading, 0 the surface normals, values below 0 "
+            "exaggerated shading (paper section 4.2, Fig. 6)"
+        ),
+        default=1.0, min=-10.0, max=10.0, soft_min=-2.0, soft_max=2.0,
+        options=_OPTIONS,
+    )
+    boundary_smooth: EnumProperty(
+        name="Boundary Smooth",
+        description="Controls how open boundaries are smoothed (Catmull-Clark only)",
+        items=BOUNDARY_SMOOTH_ITEMS,
+        default='ALL',
+        options=_OPTIONS,
+    )
+    geometry: EnumProperty(
+        name="Geometry",
+        description="Subdivide the positions, or keep them on the coarse faces",
+        items=GEOMETRY_ITEMS,
+        default='SMOOTH',
+        options=_OPTIONS,
+    )
+    store_blend_weights: BoolProperty(
+        name="Store Blend Weights",
+        description=(
+            f"Write the final blend weights as the float point attribute "
+            f"\"{BLEND_WEIGHTS_ATTRIBUTE}\""
+        ),
+        default=False,
+        options=_OPTIONS,
+    )
+
+
+class SubdivisionShadingSettings(SettingsMixin, bpy.types.PropertyGroup):
+    """Subdivision Shading settings stored on an object (last used or to use)."""
+
+
+def setting_names():
+    """Names of all Subdivision Shading properties, in declaration order.
+
+    Returns
+    -------
+    tuple of str
+    """
+    return tuple(SettingsMixin.__annotations__)
+
+
+def settings_from(props):
+    """Build the engine settings from the properties.
+
+    Parameters
+    ----------
+    props : SettingsMixin
+        The operator or an object's ``subdivision_shading``.
+
+    Returns
+    -------
+    ops_subdiv.Settings
+
+    Raises
+    ------
+    ops_subdiv.SubdivisionError
+        When the combination is invalid (e.g. Normal Level above Levels).
+    """
+    values = {field.name: getattr(props, field.name)
+              for field in dataclasses.fields(Settings)}
+    return Settings(**values)
+
+
+def copy_settings(src, dst):
+    """Copy every Subdivision Shading property from one holder to another.
+
+    Parameters
+    ----------
+    src, dst : SettingsMixin
+        Operator or property group.
+    """
+    for name in setting_names():
+        setattr(dst, name, getattr(src, name))
+
+
+_register_classes, _unregister_classes = bpy.utils.register_classes_factory(
+    (SubdivisionShadingSettings,))
+
+
+def register():
+    """Register the property group and attach it to every object."""
+    _register_classes()
+    bpy.types.Object.subdivision_shading = PointerProperty(
+        type=SubdivisionShadingSettings,
+        name="Subdivision Shading",
+        description="Subdivision Shading settings of this object",
+    )
+
+
+def unregister():
+    """Detach the property group from objects and unregister it."""
+    del bpy.types.Object.subdivision_shading
+    _unregister_classes()
