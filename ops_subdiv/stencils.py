@@ -10,7 +10,7 @@ Boubekeur 2008, §3): normals go through the same masks as positions.
 
 import numpy as np
 
-from .topology import INDEX
+from .topology import INDEX, group_sorted
 
 
 class StencilTable:
@@ -58,15 +58,10 @@ class StencilTable:
         cols = np.asarray(cols, dtype=INDEX)
         weights = np.asarray(weights, dtype=np.float64)
         key = rows * max(n_cols, 1) + cols
-        order = np.argsort(key, kind="stable")
-        key = key[order]
-        first = np.empty(key.size, dtype=bool)
-        first[:1] = True
-        first[1:] = key[1:] != key[:-1]
-        starts = np.flatnonzero(first)
+        order, starts, _ = group_sorted(key)
         w = np.add.reduceat(weights[order], starts) if key.size else weights[:0]
-        r = key[starts] // max(n_cols, 1)
-        c = key[starts] % max(n_cols, 1)
+        r = key[order[starts]] // max(n_cols, 1)
+        c = key[order[starts]] % max(n_cols, 1)
         keep = w != 0
         counts = np.bincount(r[keep], minlength=n_rows)
         # a row whose weights all cancelled keeps its entries (it is still a row)

@@ -18,6 +18,32 @@ from .errors import SubdivisionError, first_indices
 INDEX = np.int64
 
 
+def group_sorted(keys):
+    """Group equal integer keys by sorting (the idea of trimesh's ``group_rows``).
+
+    Parameters
+    ----------
+    keys : (n,) int
+
+    Returns
+    -------
+    order : (n,) int
+        A stable sort of ``keys``.
+    starts : (g,) int
+        Where each group of equal keys starts in ``keys[order]``.
+    group : (n,) int
+        The group of every key, in the original order.
+    """
+    order = np.argsort(keys, kind="stable")
+    sorted_keys = keys[order]
+    first = np.empty(sorted_keys.size, dtype=bool)
+    first[:1] = True
+    first[1:] = sorted_keys[1:] != sorted_keys[:-1]
+    group = np.empty(keys.size, dtype=INDEX)
+    group[order] = np.cumsum(first) - 1
+    return order, np.flatnonzero(first), group
+
+
 class Topology:
     """Connectivity of a polygon mesh.
 
@@ -117,16 +143,8 @@ class Topology:
                 f"{faces.size} face(s) use the same vertex twice in a row "
                 f"(faces {first_indices(faces)})")
         lo, hi = np.minimum(a, b), np.maximum(a, b)
-        key = lo * max(self.n_verts, 1) + hi
-        order = np.argsort(key, kind="stable")
-        skey = key[order]
-        new = np.empty(skey.size, dtype=bool)
-        new[:1] = True
-        new[1:] = skey[1:] != skey[:-1]
-        starts = np.flatnonzero(new)
-        corner_edge = np.empty(self.n_corners, dtype=INDEX)
-        corner_edge[order] = np.cumsum(new) - 1
-        count = np.diff(np.append(starts, skey.size))
+        order, starts, corner_edge = group_sorted(lo * max(self.n_verts, 1) + hi)
+        count = np.diff(np.append(starts, order.size))
         edges = np.stack([lo[order[starts]], hi[order[starts]]], axis=1)
 
         over = count > 2
