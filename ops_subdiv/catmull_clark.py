@@ -53,34 +53,47 @@ def refine(topo, boundary_smooth="ALL"):
             f"boundary_smooth must be one of {', '.join(BOUNDARY_SMOOTH)}; got {boundary_smooth!r}")
     level = quad_split(topo)
     v, e, f = topo.n_verts, topo.n_edges, topo.n_faces
+    cv, ce = topo.corner_verts, topo.corner_edge
     b = StencilBuilder(v + e + f, v)
-    size_of_corner = topo.face_sizes[topo.corner_face]
+    inv_m = 1.0 / topo.face_sizes[topo.corner_face]  # per corner: 1 / size of its face
 
-    # face points
-    b.add(v + e + topo.corner_face, topo.corner_verts, 1.0 / size_of_corner)
+    # face points: the centroid
+    b.add(v + e + topo.corner_face, cv, inv_m)
 
-    # edge points: each interior edge takes 1/4 of both ends and 1/4 of both face points
+    # edge points.  Interior: 1/4 of each end plus 1/4 of each face point; the
+    # ends' share of the face points is folded into their weight, so every
+    # coarse vertex appears once: ends 1/4 + 1/(4 m0) + 1/(4 m1), the other
+    # corners of face i 1/(4 m_i).  Boundary: the midpoint.
     inner = ~topo.boundary_edge
     rows = v + np.arange(e)
-    ends = np.where(inner, 0.25, 0.5)
+    ec = topo.edge_corners
+    inv_m0 = inv_m[ec[:, 0]]
+    inv_m1 = np.where(inner, inv_m[np.maximum(ec[:, 1], 0)], 0.0)
+    ends = np.where(inner, 0.25 * (1.0 + inv_m0 + inv_m1), 0.5)
     b.add(rows, topo.edges[:, 0], ends)
     b.add(rows, topo.edges[:, 1], ends)
-    pc, pd, psize = face_corner_pairs(topo)
-    pedge = topo.corner_edge[pc]
-    take = inner[pedge]
-    b.add(rows[pedge[take]], topo.corner_verts[pd[take]], 0.25 / psize[take])
+    pc, pd, pm = face_corner_pairs(topo, first=2)
+    take = inner[ce[pc]]
+    b.add(rows[ce[pc[take]]], cv[pd[take]], 0.25 / pm[take])
 
-    # interior vertices: (n-2)/n self, 1/n^2 per neighbour, 1/n^2 per face point
+    # interior vertices of valence n: (n - 2)/n of itself, 1/n^2 of each
+    # neighbour and 1/n^2 of each face point, folded the same way: itself
+    # (n - 2)/n + sum_f 1/(n^2 m_f); a neighbour 1/n^2 (1 + 1/m0 + 1/m1) over
+    # the two faces of their edge; a corner of face f not next to the vertex
+    # 1/(n^2 m_f).
     n = topo.valence.astype(np.float64)
     interior = (~topo.boundary_vert) & (topo.valence > 0)
     iv = np.flatnonzero(interior)
-    b.add(iv, iv, (n[iv] - 2.0) / n[iv])
+    face_share = np.bincount(cv, weights=inv_m, minlength=v)
+    b.add(iv, iv, (n[iv] - 2.0) / n[iv] + face_share[iv] / n[iv] ** 2)
+    along = 1.0 + inv_m0 + inv_m1
     for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
         t = interior[src]
-        b.add(src[t], dst[t], 1.0 / n[src[t]] ** 2)
-    owner = topo.corner_verts[pc]
+        b.add(src[t], dst[t], along[t] / n[src[t]] ** 2)
+    pc, pd, pm = face_corner_pairs(topo, first=2, skip_end=1)
+    owner = cv[pc]
     t = interior[owner]
-    b.add(owner[t], topo.corner_verts[pd[t]], 1.0 / (n[owner[t]] ** 2 * psize[t]))
+    b.add(owner[t], cv[pd[t]], 1.0 / (n[owner[t]] ** 2 * pm[t]))
 
     # boundary vertices and corners
     smooth = topo.boundary_vert.copy()

@@ -9,8 +9,14 @@ Buss & Fillmore (2001) that the paper describes in §3.
 
 import numpy as np
 
+from .stencils import row_sums
+
 NORMAL_WEIGHTING = ("ANGLE", "AREA", "UNIFORM")
 FALLBACK_NORMAL = np.array([0.0, 0.0, 1.0])
+
+
+def _row_norms(v):
+    return np.sqrt(np.einsum("ij,ij->i", v, v))
 
 
 def normalize(vectors, fallback=FALLBACK_NORMAL):
@@ -25,7 +31,7 @@ def normalize(vectors, fallback=FALLBACK_NORMAL):
     (n, 3) float64
     """
     v = np.asarray(vectors, dtype=np.float64)
-    length = np.sqrt(np.einsum("ij,ij->i", v, v))
+    length = _row_norms(v)
     ok = np.isfinite(length) & (length > 1e-300)
     out = np.empty_like(v)
     out[ok] = v[ok] / length[ok, None]
@@ -33,8 +39,49 @@ def normalize(vectors, fallback=FALLBACK_NORMAL):
     return out
 
 
+def _columns(positions):
+    """x, y, z of (n, 3) points as three contiguous float64 arrays.
+
+    The normal computations below work on separate coordinate arrays: 1-D
+    gathers and arithmetic are several times faster than on (n, 3) rows.
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    return tuple(np.ascontiguousarray(p[:, k]) for k in range(3))
+
+
+def _cross(a, b):
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+def _diff(xyz, i, j):
+    """Coordinates of p[i] - p[j]."""
+    return tuple(c[i] - c[j] for c in xyz)
+
+
+def _face_area_columns(topo, xyz):
+    sizes = topo.face_sizes
+    if sizes.size and sizes.min() == sizes.max() and sizes[0] in (3, 4):
+        q = topo.corner_verts.reshape(-1, sizes[0])
+        if sizes[0] == 3:
+            a = _cross(_diff(xyz, q[:, 1], q[:, 0]), _diff(xyz, q[:, 2], q[:, 0]))
+        else:
+            a = _cross(_diff(xyz, q[:, 2], q[:, 0]), _diff(xyz, q[:, 3], q[:, 1]))
+        return tuple(0.5 * c for c in a)
+    starts, cf = topo.face_offsets[:-1], topo.corner_face
+    rel = tuple(c[topo.corner_verts] for c in xyz)
+    rel = tuple(c - (np.add.reduceat(c, starts) / sizes)[cf] for c in rel)
+    nxt = tuple(c[topo.corner_next] for c in rel)
+    return tuple(0.5 * np.add.reduceat(c, starts) for c in _cross(rel, nxt))
+
+
 def face_normals(topo, positions):
-    """Area vectors of every face (Newell's method): direction = normal, length = area.
+    """Area vectors of every face: direction = normal, length = area.
+
+    Triangles use ``(p1 - p0) x (p2 - p0) / 2``, quads the diagonals
+    ``(p2 - p0) x (p3 - p1) / 2``, other polygons Newell's sum about the
+    face centroid; all three equal the vector area of the polygon.
 
     Parameters
     ----------
@@ -44,16 +91,17 @@ def face_normals(topo, positions):
     Returns
     -------
     (F, 3) float64
-        The vector area ``0.5 * sum(p_i x p_{i+1})`` of each face.
     """
-    p = np.asarray(positions, dtype=np.float64)
-    a = p[topo.corner_verts]
-    b = p[topo.corner_verts[topo.corner_next]]
-    # centre each face to keep the cross products well conditioned
-    centre = np.add.reduceat(a, topo.face_offsets[:-1], axis=0) / topo.face_sizes[:, None]
-    ca = a - centre[topo.corner_face]
-    cb = b - centre[topo.corner_face]
-    return 0.5 * np.add.reduceat(np.cross(ca, cb), topo.face_offsets[:-1], axis=0)
+    return np.stack(_face_area_columns(topo, _columns(positions)), axis=1)
+
+
+def _corner_angle_columns(topo, xyz):
+    a = topo.corner_verts
+    d = _diff(xyz, a[topo.corner_next], a)  # each corner's outgoing edge
+    back = tuple(-c[topo.corner_prev] for c in d)  # and its incoming edge, reversed
+    cx, cy, cz = _cross(d, back)
+    dot = d[0] * back[0] + d[1] * back[1] + d[2] * back[2]
+    return np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), dot)
 
 
 def corner_angles(topo, positions):
@@ -63,12 +111,7 @@ def corner_angles(topo, positions):
     -------
     (C,) float64
     """
-    p = np.asarray(positions, dtype=np.float64)
-    here = p[topo.corner_verts]
-    u = p[topo.corner_verts[topo.corner_next]] - here
-    w = p[topo.corner_verts[topo.corner_prev]] - here
-    cross = np.linalg.norm(np.cross(u, w), axis=1)
-    return np.arctan2(cross, np.einsum("ij,ij->i", u, w))
+    return _corner_angle_columns(topo, _columns(positions))
 
 
 def vertex_normals(topo, positions, weighting="ANGLE"):
@@ -88,21 +131,20 @@ def vertex_normals(topo, positions, weighting="ANGLE"):
     (V, 3) float64
         Vertices with no face (or a degenerate neighbourhood) get +Z.
     """
-    area = face_normals(topo, positions)
-    if weighting == "AREA":
-        per_corner = area[topo.corner_face]
-    else:
-        unit = normalize(area, fallback=np.zeros(3))[topo.corner_face]
-        if weighting == "ANGLE":
-            per_corner = unit * corner_angles(topo, positions)[:, None]
-        elif weighting == "UNIFORM":
-            per_corner = unit
-        else:
-            raise ValueError(f"unknown normal weighting {weighting!r}")
-    out = np.zeros((topo.n_verts, 3))
+    if weighting not in NORMAL_WEIGHTING:
+        raise ValueError(f"unknown normal weighting {weighting!r}")
+    xyz = _columns(positions)
+    area = _face_area_columns(topo, xyz)
+    if weighting != "AREA":
+        length = np.sqrt(area[0] ** 2 + area[1] ** 2 + area[2] ** 2)
+        scale = np.divide(1.0, length, out=np.zeros_like(length), where=length > 1e-300)
+        area = tuple(c * scale for c in area)
+    cf = topo.corner_face
+    angle = _corner_angle_columns(topo, xyz) if weighting == "ANGLE" else None
+    out = np.empty((topo.n_verts, 3))
     for k in range(3):
-        out[:, k] = np.bincount(topo.corner_verts, weights=per_corner[:, k],
-                                minlength=topo.n_verts)
+        w = area[k][cf] if angle is None else area[k][cf] * angle
+        out[:, k] = np.bincount(topo.corner_verts, weights=w, minlength=topo.n_verts)
     return normalize(out)
 
 
@@ -153,13 +195,13 @@ def spherical_residual(table, normals, averages):
     -------
     (table.n_rows,) float64
     """
-    rows = table.row_ids
-    logs = _log_map(averages[rows], np.asarray(normals, dtype=np.float64)[table.indices])
-    s = np.add.reduceat(logs * table.weights[:, None], table.offsets[:-1], axis=0)
+    normals = np.asarray(normals, dtype=np.float64)
+    logs = _log_map(averages[table.rows], normals[table.cols])
+    s = row_sums(table.rows, logs * table.weights[:, None], table.n_rows)
     return np.sqrt(np.einsum("ij,ij->i", s, s))
 
 
-def spherical_average(table, normals, tolerance=1e-7, max_iterations=20):
+def spherical_average(table, normals, tolerance=1e-6, max_iterations=20):
     """Weighted spherical averages of normals (Buss & Fillmore 2001; paper §3).
 
     For every row of ``table`` the iteration of the paper runs on all rows at
@@ -172,6 +214,8 @@ def spherical_average(table, normals, tolerance=1e-7, max_iterations=20):
     4. map the result back onto the sphere;
     5. repeat until the estimate moves by less than ``tolerance`` radians,
        or for ``max_iterations`` steps.
+
+    Rows still moving keep iterating; converged rows are left alone.
 
     Parameters
     ----------
@@ -191,22 +235,21 @@ def spherical_average(table, normals, tolerance=1e-7, max_iterations=20):
     """
     normals = np.asarray(normals, dtype=np.float64)
     n = linear_average(table, normals)
-    active = np.arange(table.n_rows)
-    counts = np.diff(table.offsets)
     # rows with a single entry are exact already
-    active = active[counts[active] > 1]
+    moving = table.entry_counts() > 1
+    rows, cols, weights = table.rows, table.cols, table.weights
     iterations = 0
-    while active.size and iterations < max_iterations:
+    while iterations < max_iterations:
+        take = moving[rows]
+        if not take.any():
+            break
         iterations += 1
-        starts = table.offsets[active]
-        lens = counts[active]
-        ent = np.repeat(starts - np.cumsum(lens) + lens, lens) + np.arange(lens.sum())
-        row_of = np.repeat(np.arange(active.size), lens)
-        logs = _log_map(n[active][row_of], normals[table.indices[ent]])
-        seg = np.concatenate(([0], np.cumsum(lens)[:-1]))
-        step = np.add.reduceat(logs * table.weights[ent, None], seg, axis=0)
-        new = _exp_map(n[active], step)
+        rows, cols, weights = rows[take], cols[take], weights[take]
+        logs = _log_map(n[rows], normals[cols])
+        step = row_sums(rows, logs * weights[:, None], table.n_rows)
+        active = np.flatnonzero(moving)
+        new = _exp_map(n[active], step[active])
         moved = np.arccos(np.clip(np.einsum("ij,ij->i", new, n[active]), -1.0, 1.0))
         n[active] = new
-        active = active[moved > tolerance]
+        moving[active[moved <= tolerance]] = False
     return n, iterations

@@ -224,11 +224,14 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
                 iterations = max(iterations, it)
             else:
                 normals = linear_average(level.stencil, normals)
-        b = np.clip((level.linear if linear_blend else level.stencil).apply(b), 0.0, 1.0)
+        if settings.blend_source == "ALL":
+            b = np.ones(level.n_verts)  # affine maps keep a constant 1
+        else:
+            b = np.clip((level.linear if linear_blend else level.stencil).apply(b), 0.0, 1.0)
         if settings.blend_source == "IRREGULAR":
             b[level.new_irregular] = 1.0
         origin = origin[level.face_parent]
-        topo = Topology(level.n_verts, level.corner_verts, level.face_offsets)
+        topo = level.topology
 
     surface = vertex_normals(topo, p, surface_weighting)
     f = float(settings.blend_factor)

@@ -9,19 +9,21 @@ Two splits cover the three schemes:
 
 Numbering of the refined vertices: the ``V`` old vertices first, then one
 per edge in the order of :attr:`Topology.edges`, then (quad split) one per
-face.  Each split also returns the *linear* stencil of the same
-connectivity (old vertices stay, edge vertices at midpoints, face vertices at
-centroids), used for ``geometry='FLAT'`` (paper Fig. 8) and for linear blend
-weights (§4.2), and the corner stencil that carries face-varying data
-(UV maps) linearly to the child corners.
+face.  Each split also derives the child's connectivity from the parent's
+(no sorting), and offers the *linear* stencil of the same connectivity (old
+vertices stay, edge vertices at midpoints, face vertices at centroids), used
+for ``geometry='FLAT'`` (paper Fig. 8) and for linear blend weights (§4.2),
+and the corner stencil that carries face-varying data (UV maps) linearly to
+the child corners.
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from .stencils import StencilBuilder, StencilTable
-from .topology import INDEX
+from .topology import INDEX, Topology
 
 
 @dataclass
@@ -30,60 +32,171 @@ class Refinement:
 
     Attributes
     ----------
-    n_verts : int
-        Number of child vertices.
-    corner_verts : (C', ) int
-    face_offsets : (F' + 1, ) int
+    parent : Topology
+        The mesh that was refined.
+    topology : Topology
+        The child mesh's connectivity, derived from the parent's without
+        sorting.
     face_parent : (F', ) int
         The parent face of each child face.
-    corners : StencilTable
-        Child corners from parent corners (linear, for face-varying data).
-    linear : StencilTable
-        Child vertices from parent vertices by linear interpolation.
+    split : {'TRIANGLES', 'QUADS'}
+        Which split made the child.
     stencil : StencilTable or None
         Child vertices from parent vertices by the scheme's masks (filled
         in by the scheme module).
     new_irregular : (V', ) bool
         Child vertices created by this step that are extraordinary (the
         face points of non-quad faces in Catmull-Clark).
+
+    The linear vertex table and the corner table are built on first use
+    (:attr:`linear`, :attr:`corners`), since many runs need neither.
     """
 
-    n_verts: int
-    corner_verts: np.ndarray
-    face_offsets: np.ndarray
+    parent: Topology
+    topology: Topology
     face_parent: np.ndarray
-    corners: StencilTable
-    linear: StencilTable
+    split: str
     stencil: StencilTable = None
     new_irregular: np.ndarray = None
 
+    @property
+    def n_verts(self):
+        return self.topology.n_verts
 
-def face_corner_pairs(topo):
-    """Every ordered pair of corners (c, d) that lie in the same face.
+    @property
+    def corner_verts(self):
+        return self.topology.corner_verts
+
+    @property
+    def face_offsets(self):
+        return self.topology.face_offsets
+
+    @cached_property
+    def linear(self):
+        """StencilTable: child vertices by linear interpolation on the parent
+        faces (old vertices stay, edge points at midpoints, face points at
+        centroids)."""
+        return _linear_table(self.parent, self.split == "QUADS")
+
+    @cached_property
+    def corners(self):
+        """StencilTable: child corners from parent corners, linear inside each
+        parent face (for face-varying data such as UV maps)."""
+        return (_quad_corner_table if self.split == "QUADS" else _triangle_corner_table)(
+            self.parent)
+
+
+def face_corner_pairs(topo, first=0, skip_end=0):
+    """Pairs of corners (c, d) in the same face, by offset around the face.
+
+    ``d`` is the corner ``k`` steps after ``c`` (``k = 0`` is ``c`` itself,
+    ``k = 1`` its next corner, ``k = m - 1`` its previous one in a face of
+    ``m`` corners) for ``k`` from ``first`` to ``m - 1 - skip_end``.
+
+    Parameters
+    ----------
+    topo : Topology
+    first, skip_end : int
+        E.g. ``(0, 0)``: every corner of the face; ``(2, 0)``: all but the
+        half-edge's own two ends; ``(2, 1)``: the corners not next to ``c``.
 
     Returns
     -------
-    c, d : (sum of n_f**2,) int
-        Corner pairs; ``d`` runs over all corners of ``c``'s face,
-        ``c`` itself included.
+    c, d : (sum over corners of m - first - skip_end,) int
     size : same shape, int
-        The size of the face the pair lies in.
+        The size ``m`` of the face the pair lies in.
     """
     sizes = topo.face_sizes[topo.corner_face]
+    count = sizes - first - skip_end
     start = topo.face_offsets[topo.corner_face]
-    local = np.arange(topo.n_corners, dtype=INDEX) - start
-    c = np.repeat(np.arange(topo.n_corners, dtype=INDEX), sizes)
-    # k-th partner of c: 0..size-1, laid out with a running index per block
-    block = np.repeat(np.cumsum(sizes) - sizes, sizes)
-    k = np.arange(c.size, dtype=INDEX) - block
-    d = start[c] + (local[c] + k) % sizes[c]
-    return c, d, sizes[c]
+    c = np.repeat(np.arange(topo.n_corners, dtype=INDEX), count)
+    block = np.repeat(np.cumsum(count) - count, count)
+    k = first + np.arange(c.size, dtype=INDEX) - block
+    m = sizes[c]
+    d = start[c] + (c - start[c] + k) % m
+    return c, d, m
 
 
-def _edge_midpoints(builder, topo, first_row):
-    rows = first_row + np.arange(topo.n_edges, dtype=INDEX)
-    builder.add(rows, topo.edges[:, 0], 0.5)
-    builder.add(rows, topo.edges[:, 1], 0.5)
+def _half(topo, edge, vert):
+    """Child edge index of the half of parent ``edge`` that ends at ``vert``.
+
+    Parent edge ``e`` = (a, b) splits into child edges ``2e`` = (a, mid) and
+    ``2e + 1`` = (b, mid).
+    """
+    return 2 * edge + (vert != topo.edges[edge, 0])
+
+
+def _halves(topo):
+    """The 2E child edges of the split parent edges, as sorted pairs."""
+    mid = topo.n_verts + np.arange(topo.n_edges, dtype=INDEX)
+    halves = np.empty((topo.n_edges, 2, 2), dtype=INDEX)
+    halves[:, :, 0] = topo.edges
+    halves[:, :, 1] = mid[:, None]
+    return halves.reshape(-1, 2)
+
+
+def _half_edge_corners(topo, start_child, end_child):
+    """Child corners on the split parent edges.
+
+    Each parent half-edge ``h`` (a -> b) becomes two child half-edges: from a
+    to the midpoint (child corner ``start_child[h]``) and from the midpoint
+    to b (child corner ``end_child[h]``).
+
+    Returns
+    -------
+    (2E, 2) int
+        The child corners of every half, -1 where a half is a boundary.
+    """
+    h = np.arange(topo.n_corners, dtype=INDEX)
+    e = topo.corner_edge
+    col = (h != topo.edge_corners[e, 0]).astype(INDEX)
+    out = np.full((2 * topo.n_edges, 2), -1, dtype=INDEX)
+    out[_half(topo, e, topo.corner_verts), col] = start_child
+    out[_half(topo, e, topo.corner_verts[topo.corner_next]), col] = end_child
+    return out
+
+
+def _linear_table(topo, with_face_points):
+    v, e = topo.n_verts, topo.n_edges
+    n_rows = v + e + (topo.n_faces if with_face_points else 0)
+    b = StencilBuilder(n_rows, v)
+    b.add(np.arange(v), np.arange(v), 1.0)
+    rows = v + np.arange(e, dtype=INDEX)
+    b.add(rows, topo.edges[:, 0], 0.5)
+    b.add(rows, topo.edges[:, 1], 0.5)
+    if with_face_points:
+        b.add(v + e + topo.corner_face, topo.corner_verts,
+              1.0 / topo.face_sizes[topo.corner_face])
+    return b.build()
+
+
+def _triangle_corner_table(topo):
+    f = topo.n_faces
+    prev, nxt = topo.corner_prev, topo.corner_next
+    c = np.arange(topo.n_corners, dtype=INDEX).reshape(f, 3)
+    rows = np.arange(f * 12, dtype=INDEX).reshape(f, 4, 3)
+    b = StencilBuilder(4 * topo.n_corners, topo.n_corners)
+    b.add(rows[:, :3, 0], c, 1.0)
+    for r, (p, q) in ((rows[:, :3, 1], (c, nxt[c])), (rows[:, :3, 2], (prev[c], c)),
+                      (rows[:, 3, :], (c, nxt[c]))):
+        b.add(r, p, 0.5)
+        b.add(r, q, 0.5)
+    return b.build()
+
+
+def _quad_corner_table(topo):
+    n = topo.n_corners
+    c = np.arange(n, dtype=INDEX)
+    rows = np.arange(4 * n, dtype=INDEX).reshape(n, 4)
+    b = StencilBuilder(4 * n, n)
+    b.add(rows[:, 0], c, 1.0)
+    b.add(rows[:, 1], c, 0.5)
+    b.add(rows[:, 1], topo.corner_next, 0.5)
+    pc, pd, size = face_corner_pairs(topo)
+    b.add(rows[pc, 2], pd, 1.0 / size)
+    b.add(rows[:, 3], topo.corner_prev, 0.5)
+    b.add(rows[:, 3], c, 0.5)
+    return b.build()
 
 
 def triangle_split(topo):
@@ -117,27 +230,35 @@ def triangle_split(topo):
     child[:, :3, 2] = v + ce[prev[c]]
     child[:, 3, :] = v + ce[c]
 
-    corners = StencilBuilder(4 * topo.n_corners, topo.n_corners)
-    rows = np.arange(f * 12, dtype=INDEX).reshape(f, 4, 3)
-    corners.add(rows[:, :3, 0], c, 1.0)
-    corners.add(rows[:, :3, 1], c, 0.5)
-    corners.add(rows[:, :3, 1], nxt[c], 0.5)
-    corners.add(rows[:, :3, 2], prev[c], 0.5)
-    corners.add(rows[:, :3, 2], c, 0.5)
-    corners.add(rows[:, 3, :], c, 0.5)
-    corners.add(rows[:, 3, :], nxt[c], 0.5)
-
-    linear = StencilBuilder(v + topo.n_edges, v)
-    linear.add(np.arange(v), np.arange(v), 1.0)
-    _edge_midpoints(linear, topo, v)
+    cverts = child.ravel()
+    e2 = 2 * topo.n_edges
+    cedge = np.empty((f, 4, 3), dtype=INDEX)
+    cedge[:, :3, 0] = _half(topo, ce[c], topo.corner_verts[c])
+    cedge[:, :3, 1] = e2 + c
+    cedge[:, :3, 2] = _half(topo, ce[prev[c]], topo.corner_verts[c])
+    cedge[:, 3, :] = e2 + nxt[c]
+    # inner edge 2E + c joins the midpoints of c's two edges
+    inner = np.sort(np.stack([v + ce[prev], v + ce], axis=1), axis=1)
+    allc = np.arange(topo.n_corners, dtype=INDEX)
+    in_face = allc + allc // 3  # child face of corner c's corner triangle
+    inner_corners = np.stack([3 * in_face + 1,
+                              3 * (4 * (allc // 3) + 3) + (prev - 3 * (allc // 3))], axis=1)
+    edge_corners = np.concatenate([
+        _half_edge_corners(topo, 3 * in_face, 3 * (nxt + nxt // 3) + 2), inner_corners])
+    efc = topo.edge_face_count
+    child_topo = Topology.from_parts(
+        n_verts=v + topo.n_edges, corner_verts=cverts, face_size=3,
+        edges=np.concatenate([_halves(topo), inner]), corner_edge=cedge.ravel(),
+        edge_corners=edge_corners,
+        valence=np.concatenate([topo.valence, 2 + 2 * efc]),
+        vert_face_count=np.concatenate([topo.vert_face_count, 3 * efc]),
+        boundary_vert=np.concatenate([topo.boundary_vert, topo.boundary_edge]))
 
     return Refinement(
-        n_verts=v + topo.n_edges,
-        corner_verts=child.ravel(),
-        face_offsets=np.arange(0, 12 * f + 1, 3, dtype=INDEX),
+        parent=topo,
+        topology=child_topo,
         face_parent=np.repeat(np.arange(f, dtype=INDEX), 4),
-        corners=corners.build(),
-        linear=linear.build(),
+        split="TRIANGLES",
         new_irregular=np.zeros(v + topo.n_edges, dtype=bool),
     )
 
@@ -173,30 +294,32 @@ def quad_split(topo):
     child[:, 2] = v + e + topo.corner_face
     child[:, 3] = v + ce[prev]
 
-    rows = np.arange(4 * n, dtype=INDEX).reshape(n, 4)
-    corners = StencilBuilder(4 * n, n)
-    corners.add(rows[:, 0], c, 1.0)
-    corners.add(rows[:, 1], c, 0.5)
-    corners.add(rows[:, 1], nxt, 0.5)
-    pc, pd, psize = face_corner_pairs(topo)
-    corners.add(rows[pc, 2], pd, 1.0 / psize)
-    corners.add(rows[:, 3], prev, 0.5)
-    corners.add(rows[:, 3], c, 0.5)
-
-    linear = StencilBuilder(v + e + f, v)
-    linear.add(np.arange(v), np.arange(v), 1.0)
-    _edge_midpoints(linear, topo, v)
-    linear.add(v + e + topo.corner_face, topo.corner_verts,
-               1.0 / topo.face_sizes[topo.corner_face])
-
     irregular = np.zeros(v + e + f, dtype=bool)
     irregular[v + e:] = topo.face_sizes != 4
+
+    cedge = np.empty((n, 4), dtype=INDEX)
+    cedge[:, 0] = _half(topo, ce, topo.corner_verts)
+    cedge[:, 1] = 2 * e + c
+    cedge[:, 2] = 2 * e + prev
+    cedge[:, 3] = _half(topo, ce[prev], topo.corner_verts)
+    # inner edge 2E + c joins the face point to the midpoint of c's edge
+    inner = np.stack([v + ce, v + e + topo.corner_face], axis=1)
+    edge_corners = np.concatenate([
+        _half_edge_corners(topo, 4 * c, 4 * nxt + 3),
+        np.stack([4 * c + 1, 4 * nxt + 2], axis=1)])
+    efc = topo.edge_face_count
+    child_topo = Topology.from_parts(
+        n_verts=v + e + f, corner_verts=child.ravel(), face_size=4,
+        edges=np.concatenate([_halves(topo), inner]), corner_edge=cedge.ravel(),
+        edge_corners=edge_corners,
+        valence=np.concatenate([topo.valence, 2 + efc, topo.face_sizes]),
+        vert_face_count=np.concatenate([topo.vert_face_count, 2 * efc, topo.face_sizes]),
+        boundary_vert=np.concatenate([topo.boundary_vert, topo.boundary_edge,
+                                      np.zeros(f, dtype=bool)]))
     return Refinement(
-        n_verts=v + e + f,
-        corner_verts=child.ravel(),
-        face_offsets=np.arange(0, 4 * n + 1, 4, dtype=INDEX),
+        parent=topo,
+        topology=child_topo,
         face_parent=topo.corner_face.copy(),
-        corners=corners.build(),
-        linear=linear.build(),
+        split="QUADS",
         new_irregular=irregular,
     )

@@ -1,102 +1,74 @@
 """Stencil tables: one subdivision level as a sparse linear map.
 
 Every refined vertex is an affine combination of coarse vertices.  A
-:class:`StencilTable` stores those combinations row by row (compressed sparse
-rows: ``offsets``, ``indices``, ``weights``), is built once from the topology,
-and is then applied to positions, normals, blend weights or any other
-per-vertex quantity.  This is the paper's central observation (Alexa &
-Boubekeur 2008, §3): normals go through the same masks as positions.
+:class:`StencilTable` stores those combinations as (row, column, weight)
+entries, is built once from the topology, and is then applied to positions,
+normals, blend weights or any other per-vertex quantity.  This is the paper's
+central observation (Alexa & Boubekeur 2008, §3): normals go through the same
+masks as positions.
+
+The entries are kept in the order the schemes produce them (rows grouped by
+rule, mostly ascending), and a row may hold the same column more than once:
+applying the table sums per row with :func:`numpy.bincount`, which needs no
+sorting, so building a level costs only the concatenation of its rule groups.
 """
 
 import numpy as np
 
-from .topology import INDEX, group_sorted
+from .topology import INDEX
 
 
-class StencilTable:
-    """A sparse, row-compressed linear map from ``n_cols`` inputs to ``n_rows`` outputs.
-
-    Output row ``r`` is ``sum(weights[k] * x[indices[k]])`` for ``k`` in
-    ``offsets[r]:offsets[r + 1]``.  Every row has at least one entry, and a
-    row's columns are unique and sorted.
+def row_sums(rows, values, n_rows):
+    """Sum ``values`` per row.
 
     Parameters
     ----------
-    offsets : (n_rows + 1,) int
-    indices : (nnz,) int
+    rows : (m,) int
+    values : (m,) or (m, k) float
+    n_rows : int
+
+    Returns
+    -------
+    (n_rows,) or (n_rows, k) float64
+    """
+    if values.ndim == 1:
+        return np.bincount(rows, weights=values, minlength=n_rows)
+    out = np.empty((n_rows, values.shape[1]))
+    for k in range(values.shape[1]):
+        out[:, k] = np.bincount(rows, weights=values[:, k], minlength=n_rows)
+    return out
+
+
+class StencilTable:
+    """A sparse linear map from ``n_cols`` inputs to ``n_rows`` outputs.
+
+    Output row ``r`` is ``sum(weights[k] * x[cols[k]])`` over the entries
+    ``k`` with ``rows[k] == r``.  Every row has at least one entry.
+
+    Parameters
+    ----------
+    rows, cols : (nnz,) int
     weights : (nnz,) float
-    n_cols : int
+    n_rows, n_cols : int
     """
 
-    __slots__ = ("offsets", "indices", "weights", "n_cols", "_row_ids")
+    __slots__ = ("rows", "cols", "weights", "n_rows", "n_cols")
 
-    def __init__(self, offsets, indices, weights, n_cols):
-        self.offsets = np.ascontiguousarray(offsets, dtype=INDEX)
-        self.indices = np.ascontiguousarray(indices, dtype=INDEX)
+    def __init__(self, rows, cols, weights, n_rows, n_cols):
+        self.rows = np.ascontiguousarray(rows, dtype=INDEX)
+        self.cols = np.ascontiguousarray(cols, dtype=INDEX)
         self.weights = np.ascontiguousarray(weights, dtype=np.float64)
-        self.n_cols = int(n_cols)
-        self._row_ids = None
-
-    @classmethod
-    def from_entries(cls, rows, cols, weights, n_rows, n_cols):
-        """Build a table from unordered (row, column, weight) triples.
-
-        Triples with the same row and column are summed; zero weights are
-        kept only where a row would otherwise be empty.
-
-        Parameters
-        ----------
-        rows, cols : (m,) int
-        weights : (m,) float
-        n_rows, n_cols : int
-
-        Returns
-        -------
-        StencilTable
-        """
-        rows = np.asarray(rows, dtype=INDEX)
-        cols = np.asarray(cols, dtype=INDEX)
-        weights = np.asarray(weights, dtype=np.float64)
-        key = rows * max(n_cols, 1) + cols
-        order, starts, _ = group_sorted(key)
-        w = np.add.reduceat(weights[order], starts) if key.size else weights[:0]
-        r = key[order[starts]] // max(n_cols, 1)
-        c = key[order[starts]] % max(n_cols, 1)
-        keep = w != 0
-        counts = np.bincount(r[keep], minlength=n_rows)
-        # a row whose weights all cancelled keeps its entries (it is still a row)
-        lost = np.flatnonzero(counts == 0)
-        if lost.size:
-            keep |= np.isin(r, lost)
-            counts = np.bincount(r[keep], minlength=n_rows)
-        if np.any(counts == 0):
-            empty = np.flatnonzero(counts == 0)
-            raise AssertionError(f"stencil rows without entries: {empty[:5]}")
-        offsets = np.zeros(n_rows + 1, dtype=INDEX)
-        np.cumsum(counts, out=offsets[1:])
-        return cls(offsets, c[keep], w[keep], n_cols)
+        self.n_rows, self.n_cols = int(n_rows), int(n_cols)
 
     @classmethod
     def identity(cls, n):
         """The table that copies ``n`` values."""
         idx = np.arange(n, dtype=INDEX)
-        return cls(np.arange(n + 1, dtype=INDEX), idx, np.ones(n), n)
-
-    @property
-    def n_rows(self):
-        return self.offsets.size - 1
+        return cls(idx, idx, np.ones(n), n, n)
 
     @property
     def nnz(self):
-        return self.indices.size
-
-    @property
-    def row_ids(self):
-        """(nnz,) int: the output row of every entry."""
-        if self._row_ids is None:
-            self._row_ids = np.repeat(np.arange(self.n_rows, dtype=INDEX),
-                                      np.diff(self.offsets))
-        return self._row_ids
+        return self.rows.size
 
     def apply(self, values):
         """Push per-input values through the table.
@@ -112,25 +84,37 @@ class StencilTable:
         values = np.asarray(values, dtype=np.float64)
         if values.shape[0] != self.n_cols:
             raise ValueError(f"expected {self.n_cols} values, got {values.shape[0]}")
-        if self.n_rows == 0:
-            return np.zeros((0,) + values.shape[1:])
-        w = self.weights if values.ndim == 1 else self.weights[:, None]
-        return np.add.reduceat(values[self.indices] * w, self.offsets[:-1], axis=0)
+        if values.ndim == 1:
+            return row_sums(self.rows, values[self.cols] * self.weights, self.n_rows)
+        out = np.empty((self.n_rows,) + values.shape[1:])
+        for k in range(values.shape[1]):
+            column = np.ascontiguousarray(values[:, k])
+            out[:, k] = np.bincount(self.rows, weights=column[self.cols] * self.weights,
+                                    minlength=self.n_rows)
+        return out
 
     def row(self, r):
-        """Columns and weights of one row, as a dict ``{column: weight}``."""
-        s = slice(self.offsets[r], self.offsets[r + 1])
-        return dict(zip(self.indices[s].tolist(), self.weights[s].tolist()))
+        """Columns and weights of one row, as a dict ``{column: weight}``
+        (repeated columns summed).  Meant for tests and inspection."""
+        take = self.rows == r
+        out = {}
+        for c, w in zip(self.cols[take].tolist(), self.weights[take].tolist()):
+            out[c] = out.get(c, 0.0) + w
+        return out
+
+    def entry_counts(self):
+        """(n_rows,) int: how many entries each row has."""
+        return np.bincount(self.rows, minlength=self.n_rows)
 
     def to_dense(self):
         """The table as a dense ``(n_rows, n_cols)`` matrix (small meshes only)."""
         m = np.zeros((self.n_rows, self.n_cols))
-        m[self.row_ids, self.indices] = self.weights
+        np.add.at(m, (self.rows, self.cols), self.weights)
         return m
 
 
 class StencilBuilder:
-    """Collects (row, column, weight) triples group by group.
+    """Collects (row, column, weight) entries group by group.
 
     Schemes add whole groups at once -- "every boundary edge point takes half
     of each end" -- as arrays, then call :meth:`build`.
@@ -141,7 +125,7 @@ class StencilBuilder:
         self._rows, self._cols, self._weights = [], [], []
 
     def add(self, rows, cols, weights):
-        """Add triples; ``weights`` may be a scalar or broadcast to ``rows``."""
+        """Add entries; ``weights`` may be a scalar or broadcast to ``rows``."""
         rows = np.asarray(rows, dtype=INDEX).ravel()
         cols = np.asarray(cols, dtype=INDEX).ravel()
         weights = np.broadcast_to(np.asarray(weights, dtype=np.float64), rows.shape)
@@ -150,10 +134,9 @@ class StencilBuilder:
         self._weights.append(weights.ravel())
 
     def build(self):
-        """The collected triples as a :class:`StencilTable`."""
+        """The collected entries as a :class:`StencilTable`."""
         if not self._rows:
-            return StencilTable.from_entries([], [], [], self.n_rows, self.n_cols)
-        return StencilTable.from_entries(np.concatenate(self._rows),
-                                         np.concatenate(self._cols),
-                                         np.concatenate(self._weights),
-                                         self.n_rows, self.n_cols)
+            empty = np.zeros(0, dtype=INDEX)
+            return StencilTable(empty, empty, np.zeros(0), self.n_rows, self.n_cols)
+        return StencilTable(np.concatenate(self._rows), np.concatenate(self._cols),
+                            np.concatenate(self._weights), self.n_rows, self.n_cols)

@@ -65,8 +65,9 @@ class Topology:
     corner_next, corner_prev : (C,) int
         Next / previous corner in the same face.
     edges : (E, 2) int
-        Unique undirected edges, each row sorted (``edges[:, 0] < edges[:, 1]``),
-        rows in lexicographic order.
+        Unique undirected edges, each row sorted (``edges[:, 0] < edges[:, 1]``);
+        rows are in lexicographic order for a mesh built from arrays, in the
+        refinement's own order for a refined level (:meth:`from_parts`).
     corner_edge : (C,) int
         Edge of the half-edge that starts at each corner.
     edge_face_count : (E,) int
@@ -190,6 +191,40 @@ class Topology:
                 f"non-manifold mesh: {int(pinched.sum())} vertex(es) join more than one "
                 f"boundary (vertices {first_indices(pinched)})")
         self.boundary_vert = bcount > 0
+
+    @classmethod
+    def from_parts(cls, n_verts, corner_verts, face_size, edges, corner_edge,
+                   edge_corners, valence, vert_face_count, boundary_vert):
+        """A topology whose edges are already known (a refined level).
+
+        No sorting and no checks: the caller guarantees a consistent,
+        manifold, consistently oriented mesh whose faces all have
+        ``face_size`` corners.  Edge rows are sorted pairs but need not be in
+        lexicographic order.
+        """
+        self = cls.__new__(cls)
+        self.n_verts = int(n_verts)
+        self.corner_verts = corner_verts
+        n = corner_verts.size
+        self.n_corners, self.n_faces = n, n // face_size
+        self.face_offsets = np.arange(0, n + 1, face_size, dtype=INDEX)
+        self.face_sizes = np.full(self.n_faces, face_size, dtype=INDEX)
+        c = np.arange(n, dtype=INDEX)
+        self.corner_face = c // face_size
+        local = c - self.corner_face * face_size
+        self.corner_next = np.where(local == face_size - 1, c - (face_size - 1), c + 1)
+        self.corner_prev = np.where(local == 0, c + (face_size - 1), c - 1)
+        self.edges, self.corner_edge, self.edge_corners = edges, corner_edge, edge_corners
+        self.edge_face_count = 1 + (edge_corners[:, 1] >= 0)
+        self.boundary_edge = edge_corners[:, 1] < 0
+        twin = np.full(n, -1, dtype=INDEX)
+        inner = ~self.boundary_edge
+        twin[edge_corners[inner, 0]] = edge_corners[inner, 1]
+        twin[edge_corners[inner, 1]] = edge_corners[inner, 0]
+        self.corner_twin = twin
+        self.valence, self.vert_face_count = valence, vert_face_count
+        self.boundary_vert = boundary_vert
+        return self
 
     # -- derived quantities -----------------------------------------------
     @property

@@ -79,3 +79,19 @@ def triangle_grid(nx, ny):
             a, b, c, d = idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)
             faces += [[a, b, d], [b, c, d]]
     return (p, *flat(faces))
+
+
+def match_vertices(a, b, tolerance=1e-9):
+    """Index array ``order`` with ``b[order] ~= a`` (nearest neighbours; the
+    mesh's vertices must be distinct).  Uses Blender's mathutils KD-tree."""
+    from mathutils.kdtree import KDTree
+
+    tree = KDTree(b.shape[0])
+    for i, co in enumerate(b):
+        tree.insert(co, i)
+    tree.balance()
+    found = [tree.find(co) for co in a]
+    order = np.array([f[1] for f in found])
+    assert max(f[2] for f in found) <= tolerance * max(1.0, np.abs(b).max())
+    assert np.unique(order).size == order.size
+    return order

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from meshes import cube, icosahedron, quad_grid, read_obj, triangle_grid
+from meshes import cube, icosahedron, match_vertices, quad_grid, read_obj, triangle_grid
 from subdivision_shading.ops_subdiv import Settings, SubdivisionError, subdivide
 from subdivision_shading.ops_subdiv.normals import vertex_normals
 from subdivision_shading.ops_subdiv.topology import Topology
@@ -32,12 +32,23 @@ def test_vertex_normal_weightings_match_hand_computed_values():
 
 def level_by_level(p, cv, fo, scheme, n0, levels):
     """Subdivided normals computed independently: each level pushes the previous
-    normals through the scheme as if they were positions, then normalizes."""
+    normals through the scheme as if they were positions, then normalizes.
+
+    Returns the positions too: refining level by level numbers the new
+    vertices differently from one multi-level run, so callers match by position.
+    """
     n = n0
     for _ in range(levels):
         step = subdivide(n, cv, fo, scheme=scheme, levels=1)
+        p = subdivide(p, cv, fo, scheme=scheme, levels=1).positions
         n, cv, fo = unit(step.positions), step.corner_verts, step.face_offsets
-    return n
+    return p, n
+
+
+def same_field(result, positions, normals):
+    """result's subdivided normals equal (positions, normals) after matching vertices."""
+    order = match_vertices(result.positions, positions)
+    return np.allclose(result.subdivided_normals, normals[order], atol=1e-12)
 
 
 @pytest.mark.parametrize("scheme, name", [("LOOP", "hand_lowres.obj"),
@@ -47,17 +58,16 @@ def test_linear_normals_are_normalized_stencil_sums_level_by_level(scheme, name)
     p, cv, fo = read_obj(name)
     n0 = vertex_normals(Topology(p.shape[0], cv, fo), p, "ANGLE")
     r = subdivide(p, cv, fo, scheme=scheme, levels=3, normal_level=0)
-    assert np.allclose(r.subdivided_normals, level_by_level(p, cv, fo, scheme, n0, 3), atol=1e-12)
+    assert same_field(r, *level_by_level(p, cv, fo, scheme, n0, 3))
 
 
 def test_normal_level_1_starts_from_the_level_1_surface_normals():
     p, cv, fo = read_obj("spot_control_mesh.obj")
     one = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=1)
     r = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=3, normal_level=1)
-    n1 = one.surface_normals
     expected = level_by_level(one.positions, one.corner_verts, one.face_offsets,
-                              "CATMULL_CLARK", n1, 2)
-    assert np.allclose(r.subdivided_normals, expected, atol=1e-12)
+                              "CATMULL_CLARK", one.surface_normals, 2)
+    assert same_field(r, *expected)
 
 
 def test_normal_level_equal_to_levels_gives_the_surface_normals():

@@ -1,0 +1,51 @@
+"""Refined levels derive their connectivity from the parent's; it must equal
+what building the topology from scratch (by sorting) gives."""
+
+import numpy as np
+import pytest
+
+from meshes import quad_grid, read_obj, triangle_grid
+from subdivision_shading.ops_subdiv import loop
+from subdivision_shading.ops_subdiv import catmull_clark
+from subdivision_shading.ops_subdiv.topology import Topology
+
+CASES = [(loop.refine, "hand_lowres.obj"), (loop.refine, None),
+         (catmull_clark.refine, "mixedFaring.obj"), (catmull_clark.refine, "spot_control_mesh.obj")]
+
+
+def coarse(name, refine):
+    if name is not None:
+        p, cv, fo = read_obj(name)
+    else:
+        p, cv, fo = triangle_grid(3, 2) if refine is loop.refine else quad_grid(3, 2)
+    return Topology(p.shape[0], cv, fo)
+
+
+@pytest.mark.parametrize("refine, name", CASES)
+def test_derived_child_topology_equals_a_fresh_build(refine, name):
+    topo = coarse(name, refine)
+    for _ in range(2):
+        level = refine(topo)
+        derived = level.topology
+        fresh = Topology(level.n_verts, level.corner_verts, level.face_offsets)
+        # same edge set, and corner_edge names the right edge of every half-edge
+        assert np.array_equal(np.unique(derived.edges, axis=0), fresh.edges)
+        a, b = derived.corner_verts, derived.corner_verts[derived.corner_next]
+        assert np.array_equal(derived.edges[derived.corner_edge],
+                              np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1))
+        # the two corners stored for each edge are its two half-edges
+        ec = derived.edge_corners
+        assert np.array_equal(derived.corner_edge[ec[:, 0]], np.arange(derived.n_edges))
+        inner = ec[:, 1] >= 0
+        assert np.array_equal(derived.corner_edge[ec[inner, 1]], np.flatnonzero(inner))
+        assert np.array_equal(np.sort(np.concatenate([ec[:, 0], ec[inner, 1]])),
+                              np.arange(derived.n_corners))
+        for name_ in ("corner_next", "corner_prev", "corner_face", "face_offsets", "valence",
+                      "vert_face_count", "boundary_vert"):
+            assert np.array_equal(getattr(derived, name_), getattr(fresh, name_)), name_
+        assert np.array_equal(np.sort(derived.edge_face_count), np.sort(fresh.edge_face_count))
+        twin = derived.corner_twin
+        has = twin >= 0
+        assert np.array_equal(twin[twin[has]], np.flatnonzero(has))
+        assert np.array_equal(derived.corner_verts[twin[has]], b[has])
+        topo = derived
