@@ -20,10 +20,10 @@ Modules: :mod:`.topology` (connectivity from flat arrays), :mod:`.stencils`
 """
 
 from .errors import SubdivisionError
-from .pipeline import SubdivisionResult, irregular_vertices, subdivide
+from .pipeline import Plan, SubdivisionResult, evaluate, irregular_vertices, subdivide
 from .settings import CHOICES, Settings
 from .stencils import StencilTable
 from .topology import Topology
 
-__all__ = ["subdivide", "Settings", "SubdivisionError", "SubdivisionResult",
+__all__ = ["subdivide", "Plan", "evaluate", "Settings", "SubdivisionError", "SubdivisionResult",
            "StencilTable", "Topology", "irregular_vertices", "CHOICES"]

@@ -14,6 +14,7 @@ The pipeline:
    ``n = normalize(n_surf + f * b * (n_sub - n_surf))`` (f < 0: Fig. 6).
 """
 
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -36,6 +37,8 @@ class SubdivisionResult:
     face_offsets : (F + 1,) int64
     edges : (E, 2) int64
         Unique edges of the refined mesh, each row sorted.
+    corner_edges : (C,) int64
+        The edge of every corner's outgoing half-edge (Blender's ``.corner_edge``).
     normals : (V, 3) float64
         The shading normals: blended, unit length.
     subdivided_normals : (V, 3) float64
@@ -50,12 +53,15 @@ class SubdivisionResult:
         One entry per level, with its stencil tables.
     spherical_iterations : int
         Iterations the slowest spherical average needed (0 for ``'LINEAR'``).
+    plan : Plan
+        The tables the result was computed with, reusable for new positions.
     """
 
     positions: np.ndarray
     corner_verts: np.ndarray
     face_offsets: np.ndarray
     edges: np.ndarray
+    corner_edges: np.ndarray
     normals: np.ndarray
     subdivided_normals: np.ndarray
     surface_normals: np.ndarray
@@ -64,6 +70,7 @@ class SubdivisionResult:
     levels: list = field(repr=False)
     settings: Settings = None
     spherical_iterations: int = 0
+    plan: "Plan" = field(default=None, repr=False)
 
     @property
     def n_faces(self):
@@ -85,6 +92,26 @@ class SubdivisionResult:
         for level in self.levels:
             values = level.corners.apply(values)
         return values
+
+    def reblend(self, blend_factor=None, blend_source=None, blend_weights=None,
+                blend_interpolation=None):
+        """The same subdivision with other blend settings, without subdividing again.
+
+        Only the blend weights and the final normals are recomputed (paper
+        §4.2); positions, subdivided and surface normals are reused.
+
+        Returns
+        -------
+        SubdivisionResult
+        """
+        changes = {k: v for k, v in dict(blend_factor=blend_factor, blend_source=blend_source,
+                                         blend_interpolation=blend_interpolation).items()
+                   if v is not None}
+        settings = replace(self.settings, **changes)
+        b = carry_blend_weights(self.plan, settings, blend_weights)
+        return replace(self, settings=settings, blend_weights=b,
+                       normals=blend(self.surface_normals, self.subdivided_normals, b,
+                                     settings.blend_factor))
 
     def interpolate_vertices(self, values, rule="LINEAR"):
         """Carry per-vertex data to the refined vertices.
@@ -152,15 +179,188 @@ def _per_vertex(values, n_verts, name, width=None):
 
 
 def _base_blend_weights(topo, settings, blend_weights):
-    if settings.blend_source == "ALL":
-        return np.ones(topo.n_verts)
     if settings.blend_source == "IRREGULAR":
         return irregular_vertices(topo, settings.scheme).astype(np.float64)
     return np.clip(_per_vertex(blend_weights, topo.n_verts, "blend_weights"), 0.0, 1.0)
 
 
+class Plan:
+    """Every level's connectivity and stencil tables for one mesh topology.
+
+    Building the plan is the part of subdivision that depends only on the
+    connectivity and the scheme; :func:`evaluate` then pushes any positions,
+    normals and blend weights through it.  A deforming mesh (same faces, new
+    positions every frame) builds its plan once.
+
+    Parameters
+    ----------
+    n_verts : int
+    corner_verts : (C,) int
+    face_offsets : (F + 1,) int
+    settings : Settings
+        Only ``scheme``, ``levels`` and ``boundary_smooth`` matter here.
+
+    Raises
+    ------
+    SubdivisionError
+        If the scheme cannot subdivide this mesh.
+    """
+
+    def __init__(self, n_verts, corner_verts, face_offsets, settings):
+        self.key = plan_key(settings)
+        self.base = Topology(n_verts, corner_verts, face_offsets)
+        refine = _REFINE[settings.scheme]
+        self.levels, topo = [], self.base
+        origin = np.arange(self.base.n_faces, dtype=INDEX)
+        for _ in range(settings.levels):
+            level = refine(topo, settings)
+            self.levels.append(level)
+            origin = origin[level.face_parent]
+            topo = level.topology
+        self.face_origin = origin
+
+    @property
+    def final(self):
+        """Topology of the finest level."""
+        return self.levels[-1].topology if self.levels else self.base
+
+    def topology(self, depth):
+        """Topology of level ``depth`` (0 = the input mesh)."""
+        return self.base if depth == 0 else self.levels[depth - 1].topology
+
+    def fits(self, settings, corner_verts=None, face_offsets=None):
+        """Whether this plan serves ``settings`` (and, if given, these faces)."""
+        if self.key != plan_key(settings):
+            return False
+        return corner_verts is None or (
+            np.array_equal(self.base.corner_verts, corner_verts)
+            and np.array_equal(self.base.face_offsets, face_offsets))
+
+
+def plan_key(settings):
+    """The settings a plan depends on."""
+    smooth = settings.boundary_smooth if settings.scheme == "CATMULL_CLARK" else None
+    return (settings.scheme, settings.levels, smooth)
+
+
+def carry_blend_weights(plan, settings, blend_weights=None):
+    """Blend weights of the finest level (paper §4.2).
+
+    Base weights from ``settings.blend_source`` are carried level by level with
+    the linear or the scheme's tables, clamped to [0, 1]; with ``'IRREGULAR'``
+    the extraordinary vertices that refinement creates (Catmull-Clark face
+    points of non-quad faces) get weight 1 as well.
+
+    Returns
+    -------
+    (V,) float64
+    """
+    if settings.blend_source == "ALL":
+        return np.ones(plan.final.n_verts)  # affine maps keep a constant 1
+    b = _base_blend_weights(plan.base, settings, blend_weights)
+    linear = settings.blend_interpolation == "LINEAR"
+    for level in plan.levels:
+        b = np.clip((level.linear if linear else level.stencil).apply(b), 0.0, 1.0)
+        if settings.blend_source == "IRREGULAR":
+            b[level.new_irregular] = 1.0
+    return b
+
+
+def blend(surface, subdivided, weights, factor):
+    """``normalize(n_surf + f * b * (n_sub - n_surf))`` (paper §4.2, Fig. 6 for f < 0)."""
+    return normalize(surface + (float(factor) * weights)[:, None] * (subdivided - surface))
+
+
+class _Clock:
+    """Adds the time spent in ``with clock("phase"):`` blocks to a dict."""
+
+    def __init__(self, timings):
+        self.timings = timings
+        self.phase = None
+
+    def __call__(self, phase):
+        self.phase = phase
+        return self
+
+    def __enter__(self):
+        if self.timings is not None:
+            self.start = time.perf_counter()
+
+    def __exit__(self, *exc):
+        if self.timings is not None:
+            self.timings[self.phase] = (self.timings.get(self.phase, 0.0)
+                                        + time.perf_counter() - self.start)
+
+
+def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None,
+             timings=None):
+    """Push positions and normals through a plan (see :func:`subdivide`).
+
+    Parameters
+    ----------
+    plan : Plan
+        Built for this mesh's connectivity with the same scheme, levels and
+        boundary rule as ``settings``.
+    positions : (V, 3) float
+    settings : Settings
+    base_normals, blend_weights : optional
+        As for :func:`subdivide`.
+    timings : dict, optional
+        Filled with seconds per phase: ``'positions'``, ``'normals'``
+        (base and subdivided), ``'surface'``, ``'blend'``.
+
+    Returns
+    -------
+    SubdivisionResult
+    """
+    if not plan.fits(settings):
+        raise SubdivisionError("the plan was built for other scheme, levels or boundary settings")
+    p = _as_positions(positions)
+    if p.shape[0] != plan.base.n_verts:
+        raise SubdivisionError(
+            f"positions must have shape ({plan.base.n_verts}, 3) for this plan; got {p.shape}")
+    clock = _Clock(timings)
+    flat = settings.geometry == "FLAT"
+    with clock("normals"):
+        if settings.normal_weighting == "CUSTOM":
+            normals = normalize(_per_vertex(base_normals, plan.base.n_verts, "base_normals", 3))
+    surface_weighting = ("ANGLE" if settings.normal_weighting == "CUSTOM"
+                         else settings.normal_weighting)
+    iterations = 0
+    for depth in range(settings.levels + 1):
+        if depth == settings.normal_level and settings.normal_weighting != "CUSTOM":
+            with clock("normals"):
+                normals = vertex_normals(plan.topology(depth), p, settings.normal_weighting)
+        if depth == settings.levels:
+            break
+        level = plan.levels[depth]
+        with clock("positions"):
+            p = (level.linear if flat else level.stencil).apply(p)
+        if depth >= settings.normal_level:
+            with clock("normals"):
+                if settings.averaging == "SPHERICAL":
+                    normals, it = spherical_average(level.stencil, normals,
+                                                    settings.spherical_tolerance,
+                                                    settings.spherical_iterations)
+                    iterations = max(iterations, it)
+                else:
+                    normals = linear_average(level.stencil, normals)
+    topo = plan.final
+    with clock("surface"):
+        surface = vertex_normals(topo, p, surface_weighting)
+    with clock("blend"):
+        b = carry_blend_weights(plan, settings, blend_weights)
+        final = blend(surface, normals, b, settings.blend_factor)
+    return SubdivisionResult(
+        positions=p, corner_verts=topo.corner_verts, face_offsets=topo.face_offsets,
+        edges=topo.edges, corner_edges=topo.corner_edge, normals=final,
+        subdivided_normals=normals, surface_normals=surface, blend_weights=b,
+        face_origin=plan.face_origin, levels=plan.levels, settings=settings,
+        spherical_iterations=iterations, plan=plan)
+
+
 def subdivide(positions, corner_verts, face_offsets, settings=None, *,
-              base_normals=None, blend_weights=None, **overrides):
+              base_normals=None, blend_weights=None, plan=None, timings=None, **overrides):
     """Subdivide a polygon mesh and its normals (subdivision shading).
 
     Parameters
@@ -180,6 +380,12 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
     blend_weights : (V,) float, optional
         Per-vertex blend weights, used with ``blend_source='ATTRIBUTE'``;
         clamped to [0, 1].
+    plan : Plan, optional
+        A plan built earlier (e.g. ``previous_result.plan``); it is used when
+        it was built for the same faces, scheme, levels and boundary rule,
+        which skips rebuilding the stencil tables.
+    timings : dict, optional
+        Filled with seconds per phase (``'plan'`` plus those of :func:`evaluate`).
 
     Returns
     -------
@@ -196,48 +402,10 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
     elif overrides:
         settings = replace(settings, **overrides)
     p = _as_positions(positions)
-    topo = Topology(p.shape[0], corner_verts, face_offsets)
-    refine = _REFINE[settings.scheme]
-    flat = settings.geometry == "FLAT"
-    linear_blend = settings.blend_interpolation == "LINEAR"
-
-    b = _base_blend_weights(topo, settings, blend_weights)
-    if settings.normal_weighting == "CUSTOM":
-        normals = normalize(_per_vertex(base_normals, topo.n_verts, "base_normals", 3))
-    surface_weighting = ("ANGLE" if settings.normal_weighting == "CUSTOM"
-                         else settings.normal_weighting)
-
-    levels, origin, iterations = [], np.arange(topo.n_faces, dtype=INDEX), 0
-    for depth in range(settings.levels + 1):
-        if depth == settings.normal_level and settings.normal_weighting != "CUSTOM":
-            normals = vertex_normals(topo, p, settings.normal_weighting)
-        if depth == settings.levels:
-            break
-        level = refine(topo, settings)
-        levels.append(level)
-        p = (level.linear if flat else level.stencil).apply(p)
-        if depth >= settings.normal_level:
-            if settings.averaging == "SPHERICAL":
-                normals, it = spherical_average(level.stencil, normals,
-                                                settings.spherical_tolerance,
-                                                settings.spherical_iterations)
-                iterations = max(iterations, it)
-            else:
-                normals = linear_average(level.stencil, normals)
-        if settings.blend_source == "ALL":
-            b = np.ones(level.n_verts)  # affine maps keep a constant 1
-        else:
-            b = np.clip((level.linear if linear_blend else level.stencil).apply(b), 0.0, 1.0)
-        if settings.blend_source == "IRREGULAR":
-            b[level.new_irregular] = 1.0
-        origin = origin[level.face_parent]
-        topo = level.topology
-
-    surface = vertex_normals(topo, p, surface_weighting)
-    f = float(settings.blend_factor)
-    final = normalize(surface + (f * b)[:, None] * (normals - surface))
-    return SubdivisionResult(
-        positions=p, corner_verts=topo.corner_verts, face_offsets=topo.face_offsets,
-        edges=topo.edges, normals=final, subdivided_normals=normals,
-        surface_normals=surface, blend_weights=b, face_origin=origin, levels=levels,
-        settings=settings, spherical_iterations=iterations)
+    if plan is None or not plan.fits(settings, corner_verts, face_offsets):
+        start = time.perf_counter()
+        plan = Plan(p.shape[0], corner_verts, face_offsets, settings)
+        if timings is not None:
+            timings["plan"] = timings.get("plan", 0.0) + time.perf_counter() - start
+    return evaluate(plan, p, settings, base_normals=base_normals,
+                    blend_weights=blend_weights, timings=timings)
