@@ -129,27 +129,69 @@ def vertex_normals(topo, positions, weighting="ANGLE"):
     Returns
     -------
     (V, 3) float64
-        Vertices with no face (or a degenerate neighbourhood) get +Z.
+        See :func:`vertex_normals_checked` for vertices without a normal.
+    """
+    return vertex_normals_checked(topo, positions, weighting)[0]
+
+
+def _corner_sums(topo, area, angle):
+    out = np.empty((topo.n_verts, 3))
+    cf = topo.corner_face
+    for k in range(3):
+        w = area[k][cf] if angle is None else area[k][cf] * angle
+        out[:, k] = np.bincount(topo.corner_verts, weights=w, minlength=topo.n_verts)
+    return out
+
+
+def vertex_normals_checked(topo, positions, weighting="ANGLE"):
+    """Vertex normals, and how many vertices have none.
+
+    A vertex whose weighted sum vanishes (all its faces have zero area, or
+    their normals cancel) falls back to the area-weighted sum, then to +Z.
+
+    Returns
+    -------
+    normals : (V, 3) float64
+    undefined : int
+        Vertices in some face that got the +Z fallback.
     """
     if weighting not in NORMAL_WEIGHTING:
         raise ValueError(f"unknown normal weighting {weighting!r}")
     xyz = _columns(positions)
     area = _face_area_columns(topo, xyz)
+    unit = area
     if weighting != "AREA":
         length = np.sqrt(area[0] ** 2 + area[1] ** 2 + area[2] ** 2)
         scale = np.divide(1.0, length, out=np.zeros_like(length), where=length > 1e-300)
-        area = tuple(c * scale for c in area)
-    cf = topo.corner_face
+        unit = tuple(c * scale for c in area)
     angle = _corner_angle_columns(topo, xyz) if weighting == "ANGLE" else None
-    out = np.empty((topo.n_verts, 3))
-    for k in range(3):
-        w = area[k][cf] if angle is None else area[k][cf] * angle
-        out[:, k] = np.bincount(topo.corner_verts, weights=w, minlength=topo.n_verts)
-    return normalize(out)
+    sums = _corner_sums(topo, unit, angle)
+    length = np.sqrt(np.einsum("ij,ij->i", sums, sums))
+    used = topo.vert_face_count > 0
+    weak = np.flatnonzero(used & ~(length > 1e-300))
+    if weak.size and weighting != "AREA":
+        sums[weak] = _corner_sums(topo, area, None)[weak]
+        length[weak] = np.sqrt(np.einsum("ij,ij->i", sums[weak], sums[weak]))
+    undefined = int(np.count_nonzero(used & ~(length > 1e-300)))
+    return normalize(sums), undefined
+
+
+def _heaviest_entry_normal(table, normals, rows):
+    """For each of ``rows``, the normal of its entry with the largest weight."""
+    take = np.flatnonzero(np.isin(table.rows, rows))
+    order = np.lexsort((-table.weights[take], table.rows[take]))
+    r = table.rows[take][order]
+    first = np.ones(r.size, dtype=bool)
+    first[1:] = r[1:] != r[:-1]
+    pick = dict(zip(r[first].tolist(), table.cols[take][order][first].tolist()))
+    return np.asarray(normals)[[pick[int(x)] for x in rows]]
 
 
 def linear_average(table, normals):
     """Subdivided normals by the linear rule: ``n' = normalize(S n)``.
+
+    Where the weighted sum vanishes (normals that cancel out, e.g. the two
+    sides of a thin sheet), the row takes the normal of its heaviest entry.
 
     Parameters
     ----------
@@ -160,7 +202,31 @@ def linear_average(table, normals):
     -------
     (table.n_rows, 3) float64
     """
-    return normalize(table.apply(normals))
+    summed = table.apply(normals)
+    length = np.sqrt(np.einsum("ij,ij->i", summed, summed))
+    out = normalize(summed)
+    gone = np.flatnonzero(~(length > 1e-9))
+    if gone.size:
+        out[gone] = normalize(_heaviest_entry_normal(table, normals, gone))
+    return out
+
+
+def opposed_rows(table, normals, averages):
+    """Rows whose mask mixes normals from opposite hemispheres.
+
+    The paper (§4.1) asks that the normals in a mask's support lie in a common
+    hemisphere; this flags the rows where some weighted normal points away
+    from the average (negative dot product).
+
+    Returns
+    -------
+    (table.n_rows,) bool
+    """
+    normals = np.asarray(normals, dtype=np.float64)
+    dots = np.einsum("ij,ij->i", normals[table.cols], averages[table.rows])
+    bad = np.zeros(table.n_rows, dtype=bool)
+    bad[table.rows[(dots < 0) & (table.weights != 0)]] = True
+    return bad
 
 
 def _log_map(base, points):

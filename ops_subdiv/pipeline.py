@@ -20,8 +20,10 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import butterfly, catmull_clark, loop
+from .cleanup import clean
 from .errors import SubdivisionError, first_indices
-from .normals import linear_average, normalize, spherical_average, vertex_normals
+from .normals import (linear_average, normalize, opposed_rows, spherical_average,
+                      vertex_normals_checked)
 from .settings import REGULAR_VALENCE, Settings
 from .topology import INDEX, Topology
 
@@ -55,6 +57,9 @@ class SubdivisionResult:
         Iterations the slowest spherical average needed (0 for ``'LINEAR'``).
     plan : Plan
         The tables the result was computed with, reusable for new positions.
+    warnings : list of str
+        What was adapted to subdivide this mesh (see :mod:`.cleanup`), and
+        normals that needed a fallback; empty for a clean mesh.
     """
 
     positions: np.ndarray
@@ -71,6 +76,7 @@ class SubdivisionResult:
     settings: Settings = None
     spherical_iterations: int = 0
     plan: "Plan" = field(default=None, repr=False)
+    warnings: list = field(default_factory=list)
 
     @property
     def n_faces(self):
@@ -89,6 +95,7 @@ class SubdivisionResult:
         -------
         (C,) or (C, k) float64
         """
+        values = self.plan.per_corner(values)
         for level in self.levels:
             values = level.corners.apply(values)
         return values
@@ -126,6 +133,7 @@ class SubdivisionResult:
         -------
         (V,) or (V, k) float64
         """
+        values = self.plan.per_vertex(values)
         for level in self.levels:
             values = (level.linear if rule == "LINEAR" else level.stencil).apply(values)
         return values
@@ -192,6 +200,10 @@ class Plan:
     normals and blend weights through it.  A deforming mesh (same faces, new
     positions every frame) builds its plan once.
 
+    The input faces are first made manifold (:func:`.cleanup.clean`: merged
+    repeated corners, dropped degenerate and duplicate faces, cuts at
+    non-manifold edges and vertices); ``cleaned.warnings`` says what changed.
+
     Parameters
     ----------
     n_verts : int
@@ -208,10 +220,16 @@ class Plan:
 
     def __init__(self, n_verts, corner_verts, face_offsets, settings):
         self.key = plan_key(settings)
-        self.base = Topology(n_verts, corner_verts, face_offsets)
+        self.n_input_verts = int(n_verts)
+        self.input_corner_verts = np.array(corner_verts, dtype=INDEX)
+        self.input_face_offsets = np.array(face_offsets, dtype=INDEX)
+        self.cleaned = clean(n_verts, corner_verts, face_offsets)
+        c = self.cleaned
+        self.base = Topology(c.n_verts, c.corner_verts, c.face_offsets)
         refine = _REFINE[settings.scheme]
         self.levels, topo = [], self.base
-        origin = np.arange(self.base.n_faces, dtype=INDEX)
+        origin = (np.arange(self.base.n_faces, dtype=INDEX) if c.face_origin is None
+                  else c.face_origin)
         for _ in range(settings.levels):
             level = refine(topo, settings)
             self.levels.append(level)
@@ -233,8 +251,18 @@ class Plan:
         if self.key != plan_key(settings):
             return False
         return corner_verts is None or (
-            np.array_equal(self.base.corner_verts, corner_verts)
-            and np.array_equal(self.base.face_offsets, face_offsets))
+            np.array_equal(self.input_corner_verts, corner_verts)
+            and np.array_equal(self.input_face_offsets, face_offsets))
+
+    def per_vertex(self, values):
+        """Input per-vertex values for the cleaned base mesh (copies for cut vertices)."""
+        origin = self.cleaned.vertex_origin
+        return values if values is None or origin is None else np.asarray(values)[origin]
+
+    def per_corner(self, values):
+        """Input per-corner values for the cleaned base mesh."""
+        origin = self.cleaned.corner_origin
+        return values if origin is None else np.asarray(values)[origin]
 
 
 def plan_key(settings):
@@ -257,6 +285,9 @@ def carry_blend_weights(plan, settings, blend_weights=None):
     """
     if settings.blend_source == "ALL":
         return np.ones(plan.final.n_verts)  # affine maps keep a constant 1
+    if blend_weights is not None:
+        blend_weights = plan.per_vertex(
+            _per_vertex(blend_weights, plan.n_input_verts, "blend_weights"))
     b = _base_blend_weights(plan.base, settings, blend_weights)
     linear = settings.blend_interpolation == "LINEAR"
     for level in plan.levels:
@@ -316,21 +347,24 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
     if not plan.fits(settings):
         raise SubdivisionError("the plan was built for other scheme, levels or boundary settings")
     p = _as_positions(positions)
-    if p.shape[0] != plan.base.n_verts:
+    if p.shape[0] != plan.n_input_verts:
         raise SubdivisionError(
-            f"positions must have shape ({plan.base.n_verts}, 3) for this plan; got {p.shape}")
+            f"positions must have shape ({plan.n_input_verts}, 3) for this plan; got {p.shape}")
+    p = plan.per_vertex(p)
     clock = _Clock(timings)
     flat = settings.geometry == "FLAT"
     with clock("normals"):
         if settings.normal_weighting == "CUSTOM":
-            normals = normalize(_per_vertex(base_normals, plan.base.n_verts, "base_normals", 3))
+            normals = normalize(plan.per_vertex(
+                _per_vertex(base_normals, plan.n_input_verts, "base_normals", 3)))
     surface_weighting = ("ANGLE" if settings.normal_weighting == "CUSTOM"
                          else settings.normal_weighting)
-    iterations = 0
+    iterations = n_opposed = undefined = 0
     for depth in range(settings.levels + 1):
         if depth == settings.normal_level and settings.normal_weighting != "CUSTOM":
             with clock("normals"):
-                normals = vertex_normals(plan.topology(depth), p, settings.normal_weighting)
+                normals, undefined = vertex_normals_checked(plan.topology(depth), p,
+                                                            settings.normal_weighting)
         if depth == settings.levels:
             break
         level = plan.levels[depth]
@@ -338,16 +372,21 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
             p = (level.linear if flat else level.stencil).apply(p)
         if depth >= settings.normal_level:
             with clock("normals"):
+                coarse = normals
+                normals = linear_average(level.stencil, coarse)
+                opposed = opposed_rows(level.stencil, coarse, normals)
+                n_opposed += int(opposed.sum())
                 if settings.averaging == "SPHERICAL":
-                    normals, it = spherical_average(level.stencil, normals,
-                                                    settings.spherical_tolerance,
-                                                    settings.spherical_iterations)
+                    # the spherical average needs a common hemisphere (§4.1):
+                    # rows without one keep the linear average
+                    spherical, it = spherical_average(level.stencil, coarse,
+                                                      settings.spherical_tolerance,
+                                                      settings.spherical_iterations)
+                    normals[~opposed] = spherical[~opposed]
                     iterations = max(iterations, it)
-                else:
-                    normals = linear_average(level.stencil, normals)
     topo = plan.final
     with clock("surface"):
-        surface = vertex_normals(topo, p, surface_weighting)
+        surface, undefined_surface = vertex_normals_checked(topo, p, surface_weighting)
     with clock("blend"):
         b = carry_blend_weights(plan, settings, blend_weights)
         final = blend(surface, normals, b, settings.blend_factor)
@@ -356,7 +395,20 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
         edges=topo.edges, corner_edges=topo.corner_edge, normals=final,
         subdivided_normals=normals, surface_normals=surface, blend_weights=b,
         face_origin=plan.face_origin, levels=plan.levels, settings=settings,
-        spherical_iterations=iterations, plan=plan)
+        spherical_iterations=iterations, plan=plan,
+        warnings=plan.cleaned.warnings + _normal_warnings(n_opposed, undefined,
+                                                          undefined_surface))
+
+
+def _normal_warnings(n_opposed, undefined, undefined_surface):
+    out = []
+    if undefined or undefined_surface:
+        out.append(f"{max(undefined, undefined_surface)} vertex normal(s) could not be "
+                   "defined (only zero-area faces around them); they point along +Z")
+    if n_opposed:
+        out.append(f"{n_opposed} subdivided normal(s) mix normals from opposite hemispheres "
+                   "(paper §4.1): raise Normal Level to start from a finer mesh's normals")
+    return out
 
 
 def subdivide(positions, corner_verts, face_offsets, settings=None, *,

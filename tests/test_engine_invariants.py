@@ -72,10 +72,32 @@ def test_catmull_clark_twice_on_spot_equals_keenan_cranes_spot_quadrangulated():
     assert nearest_distances(gold, r.positions).max() / diag < 1e-5
 
 
-def test_non_manifold_edge_is_refused_naming_the_edge():
-    p, cv, fo = read_obj("nonmanifold_edge.obj")
-    with pytest.raises(SubdivisionError, match=r"non-manifold mesh: 1 edge\(s\) are shared by more than two faces"):
-        subdivide(p, cv, fo, levels=1)
+def pieces_alone(p, cv, fo, **settings):
+    """Positions of every face subdivided on its own (a mesh cut into single faces)."""
+    out = []
+    for f in range(fo.size - 1):
+        face = cv[fo[f]:fo[f + 1]]
+        out.append(subdivide(p[face], np.arange(face.size), [0, face.size], **settings).positions)
+    return np.concatenate(out)
+
+
+def test_non_manifold_edge_is_cut_and_each_piece_subdivided_alone():
+    p, cv, fo = read_obj("nonmanifold_edge.obj")  # three quads on one edge
+    r = subdivide(p, cv, fo, levels=2)
+    assert any("1 edge(s) shared by more than two faces" in w for w in r.warnings)
+    alone = pieces_alone(p, cv, fo, levels=2)
+    assert r.positions.shape == alone.shape
+    assert nearest_distances(r.positions, alone).max() < 1e-12
+    assert nearest_distances(alone, r.positions).max() < 1e-12
+
+
+def test_inconsistent_winding_is_cut_with_a_warning():
+    p, cv, fo = quad_grid(2, 1)
+    cv = cv.copy()
+    cv[4:8] = cv[4:8][::-1]
+    r = subdivide(p, cv, fo, levels=1)
+    assert any("1 edge(s) between faces of opposite winding" in w for w in r.warnings)
+    assert nearest_distances(r.positions, pieces_alone(p, cv, fo, levels=1)).max() < 1e-12
 
 
 def test_non_finite_positions_are_refused_naming_the_vertices():
@@ -83,14 +105,6 @@ def test_non_finite_positions_are_refused_naming_the_vertices():
     p[4, 1] = np.nan
     p[7, 0] = np.inf
     with pytest.raises(SubdivisionError, match=r"2 vertex position\(s\) are not finite numbers \(vertices 4, 7\)"):
-        subdivide(p, cv, fo, levels=1)
-
-
-def test_inconsistent_winding_is_refused():
-    p, cv, fo = quad_grid(2, 1)
-    cv = cv.copy()
-    cv[4:8] = cv[4:8][::-1]
-    with pytest.raises(SubdivisionError, match="inconsistent winding: 1 edge"):
         subdivide(p, cv, fo, levels=1)
 
 

@@ -92,11 +92,13 @@ def log_map(base, n):
 
 @pytest.mark.parametrize("scheme", ["LOOP", "BUTTERFLY"])
 def test_spherical_average_satisfies_the_buss_fillmore_fixed_point(scheme):
-    p, cv, fo = bumpy_icosahedron()
+    once = subdivide(*bumpy_icosahedron(), scheme="LOOP", levels=1)  # coarse, asymmetric
+    p, cv, fo = once.positions, once.corner_verts, once.face_offsets
     tol = 1e-10
     r = subdivide(p, cv, fo, scheme=scheme, levels=1, averaging="SPHERICAL",
                   spherical_tolerance=tol, spherical_iterations=200)
-    n0 = vertex_normals(Topology(12, cv, fo), p, "ANGLE")
+    assert r.warnings == []  # every mask's normals share a hemisphere
+    n0 = vertex_normals(Topology(p.shape[0], cv, fo), p, "ANGLE")
     table = r.levels[0].stencil
     worst = 0.0
     for row in range(table.n_rows):
@@ -105,6 +107,16 @@ def test_spherical_average_satisfies_the_buss_fillmore_fixed_point(scheme):
         worst = max(worst, np.linalg.norm(s))
     assert worst < 1e-8
     assert r.spherical_iterations > 1
+
+
+def test_opposed_normals_in_a_mask_are_reported_and_keep_the_linear_average():
+    # a sheet folded flat along edge (0, 1): the two triangles face opposite ways
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.3, 0.3, 1e-3]], float)
+    cv, fo = np.array([0, 1, 2, 1, 0, 3]), np.array([0, 3, 6])
+    r = subdivide(p, cv, fo, scheme="LOOP", levels=1, averaging="SPHERICAL")
+    assert any("opposite hemispheres" in w for w in r.warnings)
+    assert np.all(np.isfinite(r.normals))
+    assert np.allclose(np.linalg.norm(r.normals, axis=1), 1)
 
 
 def test_spherical_and_linear_averages_differ_on_a_coarse_mesh():
