@@ -225,7 +225,7 @@ def opposed_rows(table, normals, averages):
     normals = np.asarray(normals, dtype=np.float64)
     dots = np.einsum("ij,ij->i", normals[table.cols], averages[table.rows])
     bad = np.zeros(table.n_rows, dtype=bool)
-    bad[table.rows[(dots < 0) & (table.weights != 0)]] = True
+    bad[table.rows[(dots < -1e-9) & (table.weights != 0)]] = True  # equator: still fine
     return bad
 
 
