@@ -5,13 +5,13 @@ Vertex normals are subdivided with the same masks as the positions
 normals.  The operator is in the 3D View sidebar, tab "Subdivision Shading".
 """
 
-from . import properties, operators, panels
+from . import preferences, properties, operators, panels
 
-_MODULES = (properties, operators, panels)
+_MODULES = (preferences, properties, operators, panels)
 
 
 def register():
-    """Register the property group, the operator and the panel."""
+    """Register the preferences, the property group, the operators and the panel."""
     for module in _MODULES:
         module.register()
 

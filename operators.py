@@ -9,7 +9,8 @@ from dataclasses import dataclass, field
 
 import bpy
 
-from . import mesh_io
+from . import mesh_io, preferences, visualize
+from .cache import ResultCache, result_key, topology_key
 from .ops_subdiv import SubdivisionError, subdivide
 from .panels import draw_settings
 from .properties import (
@@ -25,8 +26,6 @@ TRIANGLE_SCHEMES = {'LOOP': "Loop", 'BUTTERFLY': "Butterfly"}
 #: Reports are given in this order (stable within a level).
 REPORT_ORDER = {'INFO': 0, 'WARNING': 1, 'ERROR': 2}
 
-#: Refuse results above this many faces (memory and time would explode).
-MAX_OUTPUT_FACES = 20_000_000
 
 
 class Cancel(Exception):
@@ -42,6 +41,7 @@ class Job:
     output: mesh_io.MeshOutput | None = None
     faces_in: int = 0
     faces_out: int = 0
+    blend_weights: object = None  # (V',) final blend weights, for visualize
 
 
 # --- Messages (pure functions, unit-tested) -----------------------------------
@@ -83,8 +83,8 @@ def dropped_data_message(obj_name, names):
     return f"'{obj_name}': not carried over: {', '.join(names)}"
 
 
-def engine_error_message(obj_name, error):
-    """ERROR text for an engine failure on one object."""
+def object_message(obj_name, error):
+    """A report about one object: its name, then the engine's text."""
     return f"'{obj_name}': {error}"
 
 
@@ -94,6 +94,14 @@ def summary_message(n_meshes, n_objects, faces_in, faces_out):
     objects = "object" if n_objects == 1 else "objects"
     return (f"Subdivision Shading: {n_meshes} {meshes} ({n_objects} {objects}), "
             f"{faces_in} -> {faces_out} faces")
+
+
+def too_large_message(name, faces, levels, limit):
+    """ERROR text for a result over the output-size limit, with the estimate."""
+    gigabytes = faces * preferences.BYTES_PER_FACE / 1e9
+    return (f"'{name}' would get about {faces:,} faces at {levels} levels (about "
+            f"{gigabytes:.1f} GB while computing); the limit is {limit:,} faces "
+            f"(Preferences > Add-ons > Subdivision Shading): lower Levels")
 
 
 def linked_message(obj):
@@ -190,7 +198,7 @@ def collect_jobs(objects):
     return list(jobs.values()), non_mesh, no_faces
 
 
-def check_job(job, settings):
+def check_job(job, settings, limit):
     """Refuse a mesh that cannot or should not be rewritten.
 
     Raises
@@ -208,13 +216,42 @@ def check_job(job, settings):
         raise Cancel(f"'{name}' has shape keys; apply or remove them first")
     estimate = estimate_output_faces(
         len(mesh.polygons), len(mesh.loops), settings.scheme, settings.levels)
-    if estimate > MAX_OUTPUT_FACES:
-        raise Cancel(
-            f"'{name}' would get about {estimate:,} faces at {settings.levels} levels "
-            f"(limit {MAX_OUTPUT_FACES:,}); lower Levels")
+    if estimate > limit:
+        raise Cancel(too_large_message(name, estimate, settings.levels, limit))
 
 
 # --- The two phases -------------------------------------------------------------
+
+#: Plans and results of recent runs (see cache.py): redo with other blend
+#: settings reblends, a deformed mesh with the same faces reuses its plan.
+RESULTS = ResultCache(capacity=2)
+
+
+def cached_subdivide(mesh_input, settings, base_normals, blend_weights):
+    """``subdivide`` through :data:`RESULTS`.
+
+    Returns
+    -------
+    ops_subdiv.SubdivisionResult
+
+    Raises
+    ------
+    SubdivisionError
+    """
+    plan_key = topology_key(mesh_input.corner_verts, mesh_input.face_offsets,
+                            len(mesh_input.positions), settings)
+    key = result_key(plan_key, mesh_input.positions, base_normals, settings)
+    previous = RESULTS.result(key)
+    if previous is not None:
+        result = previous.reblend(settings.blend_factor, settings.blend_source,
+                                  blend_weights, settings.blend_interpolation)
+    else:
+        result = subdivide(mesh_input.positions, mesh_input.corner_verts,
+                           mesh_input.face_offsets, settings, base_normals=base_normals,
+                           blend_weights=blend_weights, plan=RESULTS.plan(plan_key))
+    RESULTS.store(plan_key, key, result)
+    return result
+
 
 def compute_job(job, settings, props, messages):
     """Read one mesh and subdivide it; fill ``job.output``.
@@ -250,29 +287,50 @@ def compute_job(job, settings, props, messages):
             raise Cancel(str(error)) from error
 
     try:
-        result = subdivide(mesh_input.positions, mesh_input.corner_verts,
-                           mesh_input.face_offsets, settings,
-                           base_normals=base_normals, blend_weights=blend_weights)
+        result = cached_subdivide(mesh_input, settings, base_normals, blend_weights)
     except SubdivisionError as error:
-        raise Cancel(engine_error_message(obj.name, error)) from error
+        raise Cancel(object_message(obj.name, error)) from error
 
+    for warning in result.warnings:
+        messages.append(('WARNING', object_message(obj.name, warning)))
     dropped = mesh_io.dropped_data(mesh, any(len(o.vertex_groups) for o in job.objects))
+    dropped = [name for name in dropped if name not in visualize.ATTRIBUTE_NAMES]
     if dropped:
         messages.append(('WARNING', dropped_data_message(obj.name, dropped)))
     job.output = mesh_io.build_output(mesh_input, result, props.store_blend_weights)
     job.faces_in = mesh_input.n_faces
     job.faces_out = job.output.loop_starts.size
+    job.blend_weights = result.blend_weights
+
+
+def note_context(job, settings, messages):
+    """INFO reports on what the run does to an object's other data."""
+    for obj in job.objects:
+        if len(obj.modifiers):
+            messages.append(('INFO', modifiers_message(obj.name, len(obj.modifiers))))
+    if job.mesh.has_custom_normals and settings.normal_weighting != 'CUSTOM':
+        messages.append(('INFO', f"'{job.objects[0].name}': its custom normals were "
+                                 "replaced by the subdivision shading normals"))
+
+
+def modifiers_message(obj_name, count):
+    """INFO text: the base mesh was subdivided, the modifiers stay on top of it."""
+    return (f"'{obj_name}': subdivided its base mesh; its {count} modifier(s) now act "
+            f"on the subdivided mesh")
 
 
 def write_job(job, props):
     """Write one computed mesh and store the settings on its objects."""
     mesh_io.write_mesh(job.mesh, job.output, BLEND_WEIGHTS_ATTRIBUTE)
+    visualize.write_after_run(job.mesh, props.visualize, job.blend_weights)
     for obj in job.objects:
         copy_settings(props, obj.subdivision_shading)
 
 
-def plan(objects, props, messages):
+def plan(objects, props, messages, limit=preferences.DEFAULT_MAX_FACES):
     """Phase one: check and compute every selected mesh, writing nothing.
+
+    ``limit`` is the largest output (faces) allowed for one mesh.
 
     Returns
     -------
@@ -295,9 +353,10 @@ def plan(objects, props, messages):
     if not jobs:
         raise Cancel("No selected mesh has faces")
     for job in jobs:
-        check_job(job, settings)
+        check_job(job, settings, limit)
     for job in jobs:
         compute_job(job, settings, props, messages)
+        note_context(job, settings, messages)
     return jobs
 
 
@@ -328,7 +387,8 @@ class OBJECT_OT_subdivision_shading(SettingsMixin, bpy.types.Operator):
         """Subdivide every selected mesh, or none if any of them fails."""
         messages = []
         try:
-            jobs = plan(context.selected_objects, self, messages)
+            jobs = plan(context.selected_objects, self, messages,
+                        preferences.max_output_faces(context))
         except Cancel as error:
             messages.append(('ERROR', str(error)))
             self._report_all(messages)
@@ -350,5 +410,11 @@ class OBJECT_OT_subdivision_shading(SettingsMixin, bpy.types.Operator):
             self.report({level}, text)
 
 
-register, unregister = bpy.utils.register_classes_factory(
-    (OBJECT_OT_subdivision_shading,))
+register, _unregister_classes = bpy.utils.register_classes_factory(
+    (OBJECT_OT_subdivision_shading, visualize.VIEW3D_OT_subdivision_shading_show))
+
+
+def unregister():
+    """Unregister the operators and drop the cached results."""
+    RESULTS.clear()
+    _unregister_classes()

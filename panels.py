@@ -43,6 +43,9 @@ def draw_settings(layout, props):
     col.prop(props, "blend_factor")
     col.prop(props, "store_blend_weights")
 
+    col = layout.column(heading="Viewport")
+    col.prop(props, "visualize")
+
 
 class VIEW3D_PT_subdivision_shading(bpy.types.Panel):
     """Settings of the active object and the button that applies them."""
@@ -62,6 +65,12 @@ class VIEW3D_PT_subdivision_shading(bpy.types.Panel):
         draw_settings(layout, obj.subdivision_shading)
         layout.separator()
         layout.operator("object.subdivision_shading", text="Apply")
+        # Viewport visualisation (visualize.py): Solid mode, attribute colours.
+        row = layout.row(align=True)
+        row.label(text="Show")
+        for kind, text in (('BLEND_WEIGHTS', "Weights"), ('NORMAL_ANGLE', "Angle"),
+                           ('NONE', "Material")):
+            row.operator("view3d.subdivision_shading_show", text=text).kind = kind
 
 
 register, unregister = bpy.utils.register_classes_factory(

@@ -19,6 +19,7 @@ from bpy.props import (
 )
 
 from .ops_subdiv import Settings
+from .visualize import VISUALIZE_ITEMS
 
 #: Name of the float point attribute written when ``store_blend_weights`` is on.
 BLEND_WEIGHTS_ATTRIBUTE = "subdivision_shading_blend"
@@ -225,6 +226,17 @@ class SettingsMixin:
             f"\"{BLEND_WEIGHTS_ATTRIBUTE}\""
         ),
         default=False,
+        options=_OPTIONS,
+    )
+    # Viewport visualisation (visualize.py): not an engine setting.
+    visualize: EnumProperty(
+        name="Visualize",
+        description=(
+            "After a run, write a colour attribute to look at in Solid mode with "
+            "attribute colours (the panel's Show buttons switch the viewport)"
+        ),
+        items=VISUALIZE_ITEMS,
+        default='NONE',
         options=_OPTIONS,
     )
 

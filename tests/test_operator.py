@@ -123,7 +123,7 @@ SETTING_NAMES = (
     "scheme", "levels", "normal_level", "normal_weighting", "averaging",
     "spherical_tolerance", "spherical_iterations", "blend_source",
     "blend_attribute", "blend_interpolation", "blend_factor",
-    "boundary_smooth", "geometry", "store_blend_weights",
+    "boundary_smooth", "geometry", "store_blend_weights", "visualize",
 )
 
 
@@ -561,17 +561,31 @@ def test_no_mesh_selected_fails_poll(addon):
         run()
 
 
-def test_non_manifold_mesh_cancels(addon):
+def test_non_manifold_mesh_is_cut_and_subdivided_with_a_warning(addon, capfd):
     obj = add_mesh_object("Fan", *fan_of_three_faces())
-    before = snapshot(obj.data)
-    assert "'Fan'" in run_expect_error(levels=1)
-    assert_untouched(obj.data, before)
+    assert run(levels=1) == {'FINISHED'}
+    assert "non-manifold mesh cut into manifold pieces" in capfd.readouterr().out
+    # three separate triangles: 3 x (3 corners + 3 edges + 1 face point) vertices
+    assert len(obj.data.vertices) == 21 and len(obj.data.polygons) == 9
+
+
+def nan_mesh():
+    """A quad with a NaN coordinate: refused by the engine."""
+    return [(0, 0, 0), (1, 0, 0), (1, 1, float("nan")), (0, 1, 0)], [(0, 1, 2, 3)]
+
+
+def test_non_finite_coordinates_cancel_naming_the_vertex(addon):
+    obj = add_mesh_object("Broken", *nan_mesh())
+    before = len(obj.data.vertices), len(obj.data.polygons)
+    message = run_expect_error(levels=1)
+    assert "'Broken'" in message and "(vertices 2)" in message
+    assert (len(obj.data.vertices), len(obj.data.polygons)) == before
 
 
 def test_error_on_one_mesh_leaves_the_others_untouched(addon):
     cube = add_cube()
-    fan = add_mesh_object("Fan", *fan_of_three_faces())
-    select_only(cube, fan)
+    broken = add_mesh_object("Broken", *nan_mesh())
+    select_only(cube, broken)
     before = snapshot(cube.data)
     run_expect_error(levels=1)
     assert_untouched(cube.data, before)
@@ -609,12 +623,46 @@ def test_shape_keys_cancel(addon):
     assert_untouched(obj.data, before)
 
 
-def test_too_many_output_faces_cancels(addon):
+def test_too_many_output_faces_cancels_with_the_estimate(addon):
     bpy.ops.mesh.primitive_grid_add(x_subdivisions=100, y_subdivisions=100)
     obj = bpy.context.object
     before = snapshot(obj.data)
-    assert "lower Levels" in run_expect_error(levels=8)
+    message = run_expect_error(levels=8)
+    # 100 x 100 quads = 40,000 corners; Catmull-Clark: corners x 4^(levels - 1)
+    assert f"about {40000 * 4 ** 7:,} faces at 8 levels" in message
+    assert "the limit is 8,000,000 faces" in message
     assert_untouched(obj.data, before)
+
+
+def test_invalid_enum_value_from_a_script_is_refused_by_blender(addon):
+    obj = add_cube()
+    before = snapshot(obj.data)
+    with pytest.raises(TypeError, match="DOO_SABIN"):
+        run(scheme='DOO_SABIN')
+    assert_untouched(obj.data, before)
+
+
+def test_selection_without_an_active_object_runs(addon):
+    obj = add_cube()
+    bpy.context.view_layer.objects.active = None
+    assert run(levels=1) == {'FINISHED'}
+    assert len(obj.data.polygons) == 24
+
+
+def test_objects_with_modifiers_are_subdivided_at_the_base_with_a_note(addon, capfd):
+    obj = add_cube()
+    obj.modifiers.new("bevel", 'BEVEL')
+    run(levels=1)
+    assert "its 1 modifier(s) now act on the subdivided mesh" in capfd.readouterr().out
+    assert len(obj.data.polygons) == 24 and len(obj.modifiers) == 1
+
+
+def test_existing_custom_normals_are_replaced_with_a_note(addon, capfd):
+    from subdivision_shading import compat
+    obj = add_cube()
+    compat.set_custom_normals(obj.data, np.tile([0.0, 0.0, 1.0], (8, 1)))
+    run(levels=1)
+    assert "its custom normals were replaced" in capfd.readouterr().out
 
 
 def test_only_meshes_without_faces_cancels(addon):
