@@ -1,0 +1,239 @@
+"""Our operator against Blender's own Subdivision Surface modifier, side by side.
+
+Runs in the bpy module (``.venv/bin/python benchmarks/bench_blender.py``) and in
+Blender (``blender -b --factory-startup --python benchmarks/bench_blender.py --``).
+For every case (scheme, mesh, levels) it times, interleaved and repeated
+(median of ``--repeats``, at least 5):
+
+* ``ours``: the operator end to end (read the mesh, subdivide positions,
+  normals and blend weights, write the mesh and its custom normals), with
+  the result cache cleared so every run does the full work;
+* ``redo blend``: the same operator run again on the restored input with
+  another ``blend_factor`` (what the redo panel does; cached normals are
+  reblended);
+* ``deformed``: the operator on the same faces with moved vertices (the plan
+  of stencil tables is reused);
+* Blender's Catmull-Clark subsurf on the same input and levels: evaluating a
+  new modifier with the default limit surface (``limit``), with uniform
+  refinement (``uniform``, the positions we compute), and ``modifier_apply``
+  (``apply``).
+
+It also prints the engine's time per phase (``plan`` = topology and stencils,
+``positions``, ``normals``, ``surface``, ``blend``) and the Blender side's
+(``read``, ``write``), and the peak memory numpy allocated during a run
+(tracemalloc) next to the size of the output mesh's arrays.
+"""
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+import tracemalloc
+
+import bpy
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DATA = os.path.join(ROOT, "tests", "data")
+
+#: (scheme, mesh, levels): outputs of about 100k, 500k and 2M faces.
+CASES = {
+    "100k": [("CATMULL_CLARK", "suzanne", 4), ("LOOP", "spot", 2), ("BUTTERFLY", "spot", 2)],
+    "500k": [("CATMULL_CLARK", "suzanne", 5), ("LOOP", "spot", 3), ("BUTTERFLY", "spot", 3)],
+    "2M": [("CATMULL_CLARK", "suzanne", 6), ("LOOP", "spot", 4), ("BUTTERFLY", "spot", 4)],
+}
+
+
+def import_addon():
+    """This checkout as the package ``subdivision_shading``, registered."""
+    folder = tempfile.mkdtemp(prefix="subdivision_shading_bench_")
+    os.symlink(ROOT, os.path.join(folder, "subdivision_shading"))
+    sys.path.insert(0, folder)
+    import subdivision_shading
+    subdivision_shading.register()
+    return subdivision_shading
+
+
+def load_mesh(name):
+    """A fresh mesh datablock: Blender's Suzanne, or spot_quadrangulated.obj triangulated
+    by Blender (the operator would triangulate it the same way)."""
+    if name == "suzanne":
+        bpy.ops.mesh.primitive_monkey_add()
+        obj = bpy.context.object
+        mesh = obj.data
+        bpy.data.objects.remove(obj)
+        return mesh
+    verts, faces = [], []
+    with open(os.path.join(DATA, "spot_quadrangulated.obj")) as fh:
+        for line in fh:
+            parts = line.split()
+            if parts and parts[0] == "v":
+                verts.append(tuple(map(float, parts[1:4])))
+            elif parts and parts[0] == "f":
+                q = [int(x.split("/")[0]) - 1 for x in parts[1:]]
+                faces += [(q[0], q[1], q[2]), (q[0], q[2], q[3])]
+    mesh = bpy.data.meshes.new("spot")
+    mesh.from_pydata(verts, [], faces)
+    return mesh
+
+
+def new_object(mesh, name):
+    obj = bpy.data.objects.new(name, mesh.copy())
+    bpy.context.scene.collection.objects.link(obj)
+    for other in bpy.context.selected_objects:
+        other.select_set(False)
+    obj.select_set(True)
+    bpy.context.view_layer.objects.active = obj
+    return obj
+
+
+def drop(obj):
+    mesh = obj.data
+    bpy.data.objects.remove(obj)
+    if mesh.users == 0:
+        bpy.data.meshes.remove(mesh)
+
+
+def timed(fn):
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def run_ours(addon, base, scheme, levels, blend_factor=1.0, clear=True, moved=None):
+    obj = new_object(base, "ours")
+    if moved is not None:
+        obj.data.attributes["position"].data.foreach_set("vector", moved)
+        obj.data.update()
+    if clear:
+        addon.operators.RESULTS.clear()
+    t = timed(lambda: bpy.ops.object.subdivision_shading(
+        scheme=scheme, levels=levels, blend_factor=blend_factor))
+    faces = len(obj.data.polygons)
+    drop(obj)
+    return t, faces
+
+
+def run_blender(base, levels, mode):
+    obj = new_object(base, "theirs")
+    mod = obj.modifiers.new("subsurf", "SUBSURF")
+    mod.levels = levels
+    mod.use_limit_surface = mode == "limit"
+
+    def evaluate():
+        if mode == "apply":
+            bpy.ops.object.modifier_apply(modifier=mod.name)
+            return
+        evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+        evaluated.to_mesh()
+        evaluated.to_mesh_clear()
+    t = timed(evaluate)
+    drop(obj)
+    return t
+
+
+def phases(addon, base, scheme, levels):
+    """Time per phase of one operator-equivalent run, and numpy's peak memory."""
+    from subdivision_shading import mesh_io
+    from subdivision_shading.ops_subdiv import Settings, subdivide
+    obj = new_object(base, "phases")
+    timings = {}
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    mesh_input = mesh_io.read_mesh(obj.data, triangles_only=scheme != "CATMULL_CLARK")
+    t1 = time.perf_counter()
+    result = subdivide(mesh_input.positions, mesh_input.corner_verts, mesh_input.face_offsets,
+                       Settings(scheme=scheme, levels=levels), timings=timings)
+    output = mesh_io.build_output(mesh_input, result, False)
+    t2 = time.perf_counter()
+    mesh_io.write_mesh(obj.data, output, "unused")
+    t3 = time.perf_counter()
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    out_bytes = sum(a.nbytes for a in (output.positions, output.corner_verts, output.loop_starts,
+                                       output.edges, output.corner_edges, output.normals))
+    drop(obj)
+    timings.update(read=t1 - t0, write=t3 - t2, build_output=(t2 - t1) - sum(timings.values()))
+    return timings, peak, out_bytes
+
+
+def moved_positions(mesh):
+    p = np.empty(len(mesh.vertices) * 3, np.float32)
+    mesh.attributes["position"].data.foreach_get("vector", p)
+    p = p.reshape(-1, 3)
+    return np.ascontiguousarray(p + 0.02 * np.sin(7.0 * p[:, [1, 2, 0]]), dtype=np.float32).ravel()
+
+
+def bench_case(addon, scheme, mesh_name, levels, repeats):
+    base = load_mesh(mesh_name)
+    moved = moved_positions(base)
+    times = {k: [] for k in ("ours", "redo blend", "deformed", "limit", "uniform", "apply")}
+    faces = 0
+    for _ in range(repeats):
+        t, faces = run_ours(addon, base, scheme, levels)
+        times["ours"].append(t)
+        times["redo blend"].append(run_ours(addon, base, scheme, levels, blend_factor=0.5,
+                                            clear=False)[0])
+        times["deformed"].append(run_ours(addon, base, scheme, levels, clear=False,
+                                          moved=moved)[0])
+        for mode in ("limit", "uniform", "apply"):
+            times[mode].append(run_blender(base, levels, mode))
+    med = {k: statistics.median(v) for k, v in times.items()}
+    timings, peak, out_bytes = phases(addon, base, scheme, levels)
+    bpy.data.meshes.remove(base)
+    return dict(scheme=scheme, mesh=mesh_name, levels=levels, faces=faces, med=med,
+                timings=timings, peak=peak, out_bytes=out_bytes)
+
+
+def print_table(rows):
+    print("\n| scheme | mesh, levels | faces out | ours (s) | redo blend | deformed | "
+          "Blender limit | uniform | apply | ours / limit | ours / uniform | ours / apply | "
+          "ns / face | peak MB / output MB |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        m = r["med"]
+        print(f"| {r['scheme']} | {r['mesh']} {r['levels']} | {r['faces']:,} | {m['ours']:.3f} | "
+              f"{m['redo blend']:.3f} ({m['redo blend'] / m['ours']:.2f}x) | "
+              f"{m['deformed']:.3f} ({m['deformed'] / m['ours']:.2f}x) | "
+              f"{m['limit']:.3f} | {m['uniform']:.3f} | {m['apply']:.3f} | "
+              f"{m['ours'] / m['limit']:.1f} | {m['ours'] / m['uniform']:.2f} | "
+              f"{m['ours'] / m['apply']:.2f} | {1e9 * m['ours'] / r['faces']:.0f} | "
+              f"{r['peak'] / 2**20:.0f} / {r['out_bytes'] / 2**20:.0f} "
+              f"({r['peak'] / r['out_bytes']:.1f}x) |")
+    print("\nTime per phase (s), one run:")
+    names = ["read", "plan", "positions", "normals", "surface", "blend", "build_output", "write"]
+    print("| scheme | faces out | " + " | ".join(names) + " |")
+    print("|---|---|" + "---|" * len(names))
+    for r in rows:
+        t = r["timings"]
+        print(f"| {r['scheme']} | {r['faces']:,} | " +
+              " | ".join(f"{t.get(n, 0.0):.3f}" for n in names) + " |")
+
+
+def main(argv):
+    argv = argv[argv.index("--") + 1:] if "--" in argv else argv[1:]
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="100k,500k,2M", help="comma-separated: 100k, 500k, 2M")
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--schemes", default="CATMULL_CLARK,LOOP,BUTTERFLY")
+    args = ap.parse_args(argv)
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    addon = import_addon()
+    print(f"Blender {bpy.app.version_string}, numpy {np.__version__}, {os.cpu_count()} cores, "
+          f"median of {args.repeats} interleaved runs", file=sys.stderr)
+    rows = []
+    for size in args.sizes.split(","):
+        for scheme, mesh_name, levels in CASES[size]:
+            if scheme not in args.schemes.split(","):
+                continue
+            print(f"{scheme} {mesh_name} level {levels} ...", file=sys.stderr)
+            rows.append(bench_case(addon, scheme, mesh_name, levels, max(1, args.repeats)))
+    print_table(rows)
+    addon.unregister()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
