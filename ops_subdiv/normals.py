@@ -222,8 +222,9 @@ def opposed_rows(table, normals, averages):
     -------
     (table.n_rows,) bool
     """
-    normals = np.asarray(normals, dtype=np.float64)
-    dots = np.einsum("ij,ij->i", normals[table.cols], averages[table.rows])
+    n, a = _columns(normals), _columns(averages)
+    cols, rows = table.cols, table.rows
+    dots = n[0][cols] * a[0][rows] + n[1][cols] * a[1][rows] + n[2][cols] * a[2][rows]
     bad = np.zeros(table.n_rows, dtype=bool)
     bad[table.rows[(dots < -1e-9) & (table.weights != 0)]] = True  # equator: still fine
     return bad

@@ -97,7 +97,7 @@ class SubdivisionResult:
         """
         values = self.plan.per_corner(values)
         for level in self.levels:
-            values = level.corners.apply(values)
+            values = level.carry_corners(values)
         return values
 
     def reblend(self, blend_factor=None, blend_source=None, blend_weights=None,
@@ -374,9 +374,13 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
             with clock("normals"):
                 coarse = normals
                 normals = linear_average(level.stencil, coarse)
-                opposed = opposed_rows(level.stencil, coarse, normals)
-                n_opposed += int(opposed.sum())
-                if settings.averaging == "SPHERICAL":
+                # the hemisphere condition (§4.1) fails, if anywhere, on the first
+                # and coarsest step; the spherical average needs it at every step
+                spherical = settings.averaging == "SPHERICAL"
+                if spherical or depth == settings.normal_level:
+                    opposed = opposed_rows(level.stencil, coarse, normals)
+                    n_opposed += int(opposed.sum())
+                if spherical:
                     # the spherical average needs a common hemisphere (§4.1):
                     # rows without one keep the linear average
                     spherical, it = spherical_average(level.stencil, coarse,

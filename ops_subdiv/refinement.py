@@ -78,12 +78,49 @@ class Refinement:
         centroids)."""
         return _linear_table(self.parent, self.split == "QUADS")
 
+    def carry_corners(self, values):
+        """Per-corner values of the parent carried to the child corners (linear).
+
+        Uniform triangle and quad parents use the split's formulas directly;
+        other polygons go through :attr:`corners`.
+
+        Parameters
+        ----------
+        values : (C,) or (C, k) array
+
+        Returns
+        -------
+        (C', ) or (C', k) float64
+        """
+        v = np.asarray(values, dtype=np.float64)
+        topo = self.parent
+        size = _uniform_size(topo)
+        if size is None:
+            return self.corners.apply(v)
+        here, nxt, prev = v, v[topo.corner_next], v[topo.corner_prev]
+        if self.split == "QUADS":
+            centre = v.reshape((-1, size) + v.shape[1:]).mean(axis=1)[topo.corner_face]
+            out = np.stack([here, 0.5 * (here + nxt), centre, 0.5 * (prev + here)], axis=1)
+            return out.reshape((-1,) + v.shape[1:])
+        mid_next, mid_prev = 0.5 * (here + nxt), 0.5 * (prev + here)
+        tri = np.stack([here, mid_next, mid_prev], axis=1).reshape((-1, 3, 3) + v.shape[1:])
+        centre = mid_next.reshape((-1, 1, 3) + v.shape[1:])
+        return np.concatenate([tri, centre], axis=1).reshape((-1,) + v.shape[1:])
+
     @cached_property
     def corners(self):
         """StencilTable: child corners from parent corners, linear inside each
         parent face (for face-varying data such as UV maps)."""
         return (_quad_corner_table if self.split == "QUADS" else _triangle_corner_table)(
             self.parent)
+
+
+def _uniform_size(topo):
+    """The face size when every face has it and it is 3 or 4, else None."""
+    sizes = topo.face_sizes
+    if sizes.size and sizes[0] in (3, 4) and np.all(sizes == sizes[0]):
+        return int(sizes[0])
+    return None
 
 
 def face_corner_pairs(topo, first=0, skip_end=0):

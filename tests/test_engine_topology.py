@@ -49,3 +49,12 @@ def test_derived_child_topology_equals_a_fresh_build(refine, name):
         assert np.array_equal(twin[twin[has]], np.flatnonzero(has))
         assert np.array_equal(derived.corner_verts[twin[has]], b[has])
         topo = derived
+
+
+@pytest.mark.parametrize("refine, name", [(loop.refine, "hand_lowres.obj"),
+                                          (catmull_clark.refine, "spot_quadrangulated.obj")])
+def test_direct_corner_formulas_equal_the_corner_table(refine, name):
+    p, cv, fo = read_obj(name)
+    level = refine(Topology(p.shape[0], cv, fo))
+    uv = np.random.default_rng(3).random((cv.size, 2))
+    assert np.allclose(level.carry_corners(uv), level.corners.apply(uv), atol=1e-12)
