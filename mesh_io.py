@@ -69,7 +69,7 @@ class MeshOutput:
     corner_edges: np.ndarray  # (C', ) int32
     material_index: np.ndarray | None  # (F', ) int32
     uv_maps: list  # of UVMap, values per output corner
-    normals: np.ndarray  # (V', 3) float32
+    normals: np.ndarray | None  # (V', 3) float32, None: computed while writing
     blend_weights: np.ndarray | None  # (V', ) float32, or None to not store
 
 
@@ -415,7 +415,8 @@ def build_output(mesh_input, result, store_blend_weights):
         corner_edges=np.ascontiguousarray(result.corner_edges, dtype=np.int32),
         material_index=None if material is None else material[result.face_origin],
         uv_maps=uv_out,
-        normals=np.ascontiguousarray(result.normals, dtype=np.float32),
+        normals=(None if result.normals is None
+                 else np.ascontiguousarray(result.normals, dtype=np.float32)),
         blend_weights=(np.ascontiguousarray(result.blend_weights, dtype=np.float32)
                        if store_blend_weights else None),
     )
@@ -462,7 +463,7 @@ def _write_attribute(mesh, name, data_type, domain, prop, values):
     _set(attribute.data, prop, values, np.float32 if data_type == 'FLOAT' else np.int32)
 
 
-def write_mesh(mesh, output, blend_attribute_name):
+def write_mesh(mesh, output, blend_attribute_name, final_normals=None):
     """Write the subdivided mesh in place (name, materials and users are kept).
 
     Parameters
@@ -471,6 +472,10 @@ def write_mesh(mesh, output, blend_attribute_name):
     output : MeshOutput
     blend_attribute_name : str
         Name of the float point attribute for ``output.blend_weights``.
+    final_normals : callable, optional
+        ``final_normals(mesh) -> (V', 3)``: called once the geometry is
+        written, for the custom normals when ``output.normals`` is None (they
+        may depend on Blender's own normals of the new geometry).
     """
     _write_topology(mesh, output)
     if output.material_index is not None:
@@ -479,5 +484,6 @@ def write_mesh(mesh, output, blend_attribute_name):
     if output.blend_weights is not None:
         _write_attribute(mesh, blend_attribute_name, 'FLOAT', 'POINT', "value",
                          output.blend_weights)
-    compat.set_custom_normals(mesh, output.normals)
+    normals = output.normals if output.normals is not None else final_normals(mesh)
+    compat.set_custom_normals(mesh, normals)
     mesh.update()

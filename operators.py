@@ -9,7 +9,9 @@ from dataclasses import dataclass, field
 
 import bpy
 
-from . import mesh_io, preferences, visualize
+import numpy as np
+
+from . import compat, mesh_io, preferences, visualize
 from .cache import ResultCache, result_key, topology_key
 from .ops_subdiv import SubdivisionError, subdivide
 from .panels import draw_settings
@@ -42,6 +44,8 @@ class Job:
     faces_in: int = 0
     faces_out: int = 0
     blend_weights: object = None  # (V',) final blend weights, for visualize
+    result: object = None  # the engine's result (finished while writing)
+    cache_key: tuple = ()  # its keys in RESULTS
 
 
 # --- Messages (pure functions, unit-tested) -----------------------------------
@@ -227,12 +231,22 @@ def check_job(job, settings, limit):
 RESULTS = ResultCache(capacity=2)
 
 
+#: Weightings whose surface normals Blender computes itself (angle-weighted).
+BLENDER_SURFACE_WEIGHTINGS = {'ANGLE', 'CUSTOM'}
+
+
 def cached_subdivide(mesh_input, settings, base_normals, blend_weights):
     """``subdivide`` through :data:`RESULTS`.
 
+    With angle-weighted surface normals the result is left unfinished
+    (``normals`` None): :func:`write_job` finishes it with Blender's own
+    vertex normals of the written mesh, and stores it under ``key``.
+
     Returns
     -------
-    ops_subdiv.SubdivisionResult
+    result : ops_subdiv.SubdivisionResult
+    key : tuple
+        The result's cache key (see :mod:`cache`).
 
     Raises
     ------
@@ -240,17 +254,30 @@ def cached_subdivide(mesh_input, settings, base_normals, blend_weights):
     """
     plan_key = topology_key(mesh_input.corner_verts, mesh_input.face_offsets,
                             len(mesh_input.positions), settings)
-    key = result_key(plan_key, mesh_input.positions, base_normals, settings)
-    previous = RESULTS.result(key)
+    key = (plan_key, result_key(plan_key, mesh_input.positions, base_normals, settings))
+    previous = RESULTS.result(key[1])
     if previous is not None:
-        result = previous.reblend(settings.blend_factor, settings.blend_source,
-                                  blend_weights, settings.blend_interpolation)
-    else:
-        result = subdivide(mesh_input.positions, mesh_input.corner_verts,
-                           mesh_input.face_offsets, settings, base_normals=base_normals,
-                           blend_weights=blend_weights, plan=RESULTS.plan(plan_key))
-    RESULTS.store(plan_key, key, result)
-    return result
+        return previous.reblend(settings.blend_factor, settings.blend_source,
+                                blend_weights, settings.blend_interpolation), key
+    result = subdivide(mesh_input.positions, mesh_input.corner_verts,
+                       mesh_input.face_offsets, settings, base_normals=base_normals,
+                       blend_weights=blend_weights, plan=RESULTS.plan(plan_key),
+                       defer_surface=settings.normal_weighting in BLENDER_SURFACE_WEIGHTINGS)
+    return result, key
+
+
+def finish_with_blender_normals(mesh, result):
+    """Complete a deferred result with Blender's vertex normals of ``mesh``.
+
+    Blender's vertex normals are angle-weighted like the engine's
+    ``'ANGLE'``; where Blender has no unit normal (degenerate faces) the
+    engine computes all of them instead, with its documented fallbacks.
+    """
+    surface = compat.read_vertex_normals(mesh).astype(np.float64)
+    length = np.linalg.norm(surface, axis=1)
+    if not np.all(np.abs(length - 1.0) < 1e-3):
+        surface = None
+    return result.finish(surface)
 
 
 def compute_job(job, settings, props, messages):
@@ -287,7 +314,8 @@ def compute_job(job, settings, props, messages):
             raise Cancel(str(error)) from error
 
     try:
-        result = cached_subdivide(mesh_input, settings, base_normals, blend_weights)
+        result, job.cache_key = cached_subdivide(mesh_input, settings, base_normals,
+                                                 blend_weights)
     except SubdivisionError as error:
         raise Cancel(object_message(obj.name, error)) from error
 
@@ -301,6 +329,7 @@ def compute_job(job, settings, props, messages):
     job.faces_in = mesh_input.n_faces
     job.faces_out = job.output.loop_starts.size
     job.blend_weights = result.blend_weights
+    job.result = result
 
 
 def note_context(job, settings, messages):
@@ -321,7 +350,13 @@ def modifiers_message(obj_name, count):
 
 def write_job(job, props):
     """Write one computed mesh and store the settings on its objects."""
-    mesh_io.write_mesh(job.mesh, job.output, BLEND_WEIGHTS_ATTRIBUTE)
+    def final_normals(mesh):
+        if job.result.normals is None:
+            job.result = finish_with_blender_normals(mesh, job.result)
+        RESULTS.store(*job.cache_key, job.result)
+        return job.result.normals
+
+    mesh_io.write_mesh(job.mesh, job.output, BLEND_WEIGHTS_ATTRIBUTE, final_normals)
     visualize.write_after_run(job.mesh, props.visualize, job.blend_weights)
     for obj in job.objects:
         copy_settings(props, obj.subdivision_shading)

@@ -32,9 +32,10 @@ def normalize(vectors, fallback=FALLBACK_NORMAL):
     """
     v = np.asarray(vectors, dtype=np.float64)
     length = _row_norms(v)
-    ok = np.isfinite(length) & (length > 1e-300)
-    out = np.empty_like(v)
-    out[ok] = v[ok] / length[ok, None]
+    ok = length > 1e-300  # False for NaN too
+    if ok.all():
+        return v / length[:, None]
+    out = v / np.where(ok, length, 1.0)[:, None]
     out[~ok] = fallback
     return out
 

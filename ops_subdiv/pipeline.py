@@ -42,11 +42,13 @@ class SubdivisionResult:
     corner_edges : (C,) int64
         The edge of every corner's outgoing half-edge (Blender's ``.corner_edge``).
     normals : (V, 3) float64
-        The shading normals: blended, unit length.
+        The shading normals: blended, unit length (None until
+        :meth:`finish` when the surface normals were deferred).
     subdivided_normals : (V, 3) float64
         The subdivided normals before blending.
     surface_normals : (V, 3) float64
-        Vertex normals of the refined geometry.
+        Vertex normals of the refined geometry (None until :meth:`finish`
+        when they were deferred).
     blend_weights : (V,) float64
         The blend weights carried to the refined mesh, in [0, 1].
     face_origin : (F,) int64
@@ -99,6 +101,32 @@ class SubdivisionResult:
         for level in self.levels:
             values = level.carry_corners(values)
         return values
+
+    def finish(self, surface_normals=None):
+        """The result with its surface normals and final (blended) normals.
+
+        Parameters
+        ----------
+        surface_normals : (V, 3) float, optional
+            Vertex normals of the refined mesh computed elsewhere (with the
+            same weighting); by default the engine computes them.
+
+        Returns
+        -------
+        SubdivisionResult
+        """
+        warnings = list(self.warnings)
+        if surface_normals is None:
+            weighting = self.settings.normal_weighting
+            surface, undefined = vertex_normals_checked(
+                self.plan.final, self.positions, "ANGLE" if weighting == "CUSTOM" else weighting)
+            if undefined and _undefined_warning(undefined) not in warnings:
+                warnings.append(_undefined_warning(undefined))
+        else:
+            surface = normalize(surface_normals)
+        return replace(self, surface_normals=surface, warnings=warnings,
+                       normals=blend(surface, self.subdivided_normals, self.blend_weights,
+                                     self.settings.blend_factor))
 
     def reblend(self, blend_factor=None, blend_source=None, blend_weights=None,
                 blend_interpolation=None):
@@ -324,7 +352,7 @@ class _Clock:
 
 
 def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None,
-             timings=None):
+             timings=None, defer_surface=False):
     """Push positions and normals through a plan (see :func:`subdivide`).
 
     Parameters
@@ -339,6 +367,11 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
     timings : dict, optional
         Filled with seconds per phase: ``'positions'``, ``'normals'``
         (base and subdivided), ``'surface'``, ``'blend'``.
+    defer_surface : bool
+        Leave the surface normals (and so the final normals) to the caller,
+        who passes them to :meth:`SubdivisionResult.finish`.  Blender, for
+        example, computes angle-weighted vertex normals of the written mesh
+        in multithreaded C++.
 
     Returns
     -------
@@ -389,26 +422,30 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
                     normals[~opposed] = spherical[~opposed]
                     iterations = max(iterations, it)
     topo = plan.final
-    with clock("surface"):
-        surface, undefined_surface = vertex_normals_checked(topo, p, surface_weighting)
     with clock("blend"):
         b = carry_blend_weights(plan, settings, blend_weights)
-        final = blend(surface, normals, b, settings.blend_factor)
-    return SubdivisionResult(
+    result = SubdivisionResult(
         positions=p, corner_verts=topo.corner_verts, face_offsets=topo.face_offsets,
-        edges=topo.edges, corner_edges=topo.corner_edge, normals=final,
-        subdivided_normals=normals, surface_normals=surface, blend_weights=b,
+        edges=topo.edges, corner_edges=topo.corner_edge, normals=None,
+        subdivided_normals=normals, surface_normals=None, blend_weights=b,
         face_origin=plan.face_origin, levels=plan.levels, settings=settings,
         spherical_iterations=iterations, plan=plan,
-        warnings=plan.cleaned.warnings + _normal_warnings(n_opposed, undefined,
-                                                          undefined_surface))
+        warnings=plan.cleaned.warnings + _normal_warnings(n_opposed, undefined))
+    if defer_surface:
+        return result
+    with clock("surface"):
+        return result.finish()
 
 
-def _normal_warnings(n_opposed, undefined, undefined_surface):
+def _undefined_warning(count):
+    return (f"{count} vertex normal(s) could not be defined (only zero-area faces "
+            "around them); they point along +Z")
+
+
+def _normal_warnings(n_opposed, undefined):
     out = []
-    if undefined or undefined_surface:
-        out.append(f"{max(undefined, undefined_surface)} vertex normal(s) could not be "
-                   "defined (only zero-area faces around them); they point along +Z")
+    if undefined:
+        out.append(_undefined_warning(undefined))
     if n_opposed:
         out.append(f"{n_opposed} subdivided normal(s) mix normals from opposite hemispheres "
                    "(paper §4.1): raise Normal Level to start from a finer mesh's normals")
@@ -416,7 +453,8 @@ def _normal_warnings(n_opposed, undefined, undefined_surface):
 
 
 def subdivide(positions, corner_verts, face_offsets, settings=None, *,
-              base_normals=None, blend_weights=None, plan=None, timings=None, **overrides):
+              base_normals=None, blend_weights=None, plan=None, timings=None,
+              defer_surface=False, **overrides):
     """Subdivide a polygon mesh and its normals (subdivision shading).
 
     Parameters
@@ -442,6 +480,8 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
         which skips rebuilding the stencil tables.
     timings : dict, optional
         Filled with seconds per phase (``'plan'`` plus those of :func:`evaluate`).
+    defer_surface : bool
+        See :func:`evaluate`.
 
     Returns
     -------
@@ -464,4 +504,4 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
         if timings is not None:
             timings["plan"] = timings.get("plan", 0.0) + time.perf_counter() - start
     return evaluate(plan, p, settings, base_normals=base_normals,
-                    blend_weights=blend_weights, timings=timings)
+                    blend_weights=blend_weights, timings=timings, defer_surface=defer_surface)
