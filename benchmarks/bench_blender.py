@@ -18,10 +18,13 @@ For every case (scheme, mesh, levels) it times, interleaved and repeated
   refinement (``uniform``, the positions we compute), and ``modifier_apply``
   (``apply``).
 
-It also prints the engine's time per phase (``plan`` = topology and stencils,
-``positions``, ``normals``, ``surface``, ``blend``) and the Blender side's
-(``read``, ``write``), and the peak memory numpy allocated during a run
-(tracemalloc) next to the size of the output mesh's arrays.
+It also prints the engine's time per phase (``plan`` = clean-up, topology and
+stencils; ``positions``; ``normals`` = base and subdivided normals;
+``blend``) and the Blender side's (``read``; ``build_output`` = UV maps and
+arrays in Blender's dtypes; ``write`` = the mesh, Blender's surface normals,
+the final blend and the custom normals), and the peak memory numpy allocated
+during a run (tracemalloc, in a separate run) next to the size of the output
+mesh's arrays.
 """
 
 import argparse
@@ -134,28 +137,43 @@ def run_blender(base, levels, mode):
     return t
 
 
-def phases(addon, base, scheme, levels):
-    """Time per phase of one operator-equivalent run, and numpy's peak memory."""
-    from subdivision_shading import mesh_io
+def one_run(addon, base, scheme, levels, timings):
+    """The operator's steps one by one (as in operators.py), timing each."""
+    from subdivision_shading import mesh_io, operators
     from subdivision_shading.ops_subdiv import Settings, subdivide
     obj = new_object(base, "phases")
-    timings = {}
-    tracemalloc.start()
     t0 = time.perf_counter()
     mesh_input = mesh_io.read_mesh(obj.data, triangles_only=scheme != "CATMULL_CLARK")
     t1 = time.perf_counter()
     result = subdivide(mesh_input.positions, mesh_input.corner_verts, mesh_input.face_offsets,
-                       Settings(scheme=scheme, levels=levels), timings=timings)
-    output = mesh_io.build_output(mesh_input, result, False)
+                       Settings(scheme=scheme, levels=levels), timings=timings,
+                       defer_surface=True)
     t2 = time.perf_counter()
-    mesh_io.write_mesh(obj.data, output, "unused")
+    output = mesh_io.build_output(mesh_input, result, False)
     t3 = time.perf_counter()
+    finished = []
+    mesh_io.write_mesh(obj.data, output, "unused", lambda mesh: finished.append(
+        operators.finish_with_blender_normals(mesh, result)) or finished[0].normals)
+    t4 = time.perf_counter()
+    out_bytes = sum(a.nbytes for a in (output.positions, output.corner_verts, output.loop_starts,
+                                       output.edges, output.corner_edges)) + finished[0].normals.nbytes // 2
+    drop(obj)
+    timings.update(read=t1 - t0, build_output=t3 - t2, write=t4 - t3)
+    return out_bytes
+
+
+def phases(addon, base, scheme, levels):
+    """Time per phase of one operator-equivalent run, then numpy's peak memory in another.
+
+    Output bytes count the arrays Blender stores: float32 positions and normals,
+    int32 corners, faces, edges and corner edges.
+    """
+    timings = {}
+    out_bytes = one_run(addon, base, scheme, levels, timings)
+    tracemalloc.start()
+    one_run(addon, base, scheme, levels, {})
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    out_bytes = sum(a.nbytes for a in (output.positions, output.corner_verts, output.loop_starts,
-                                       output.edges, output.corner_edges, output.normals))
-    drop(obj)
-    timings.update(read=t1 - t0, write=t3 - t2, build_output=(t2 - t1) - sum(timings.values()))
     return timings, peak, out_bytes
 
 
@@ -203,7 +221,7 @@ def print_table(rows):
               f"{r['peak'] / 2**20:.0f} / {r['out_bytes'] / 2**20:.0f} "
               f"({r['peak'] / r['out_bytes']:.1f}x) |")
     print("\nTime per phase (s), one run:")
-    names = ["read", "plan", "positions", "normals", "surface", "blend", "build_output", "write"]
+    names = ["read", "plan", "positions", "normals", "blend", "build_output", "write"]
     print("| scheme | faces out | " + " | ".join(names) + " |")
     print("|---|---|" + "---|" * len(names))
     for r in rows:
