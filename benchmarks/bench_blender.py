@@ -68,17 +68,13 @@ def load_mesh(name):
         mesh = obj.data
         bpy.data.objects.remove(obj)
         return mesh
-    verts, faces = [], []
-    with open(os.path.join(DATA, "spot_quadrangulated.obj")) as fh:
-        for line in fh:
-            parts = line.split()
-            if parts and parts[0] == "v":
-                verts.append(tuple(map(float, parts[1:4])))
-            elif parts and parts[0] == "f":
-                q = [int(x.split("/")[0]) - 1 for x in parts[1:]]
-                faces += [(q[0], q[1], q[2]), (q[0], q[2], q[3])]
+    sys.path.insert(0, os.path.join(ROOT, "tools"))
+    from objfile import read_obj
+    p, cv, fo = read_obj(os.path.join(DATA, "spot_quadrangulated.obj"))
+    quads = cv.reshape(-1, 4)  # all quads: split each along its 0-2 diagonal
+    tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
     mesh = bpy.data.meshes.new("spot")
-    mesh.from_pydata(verts, [], faces)
+    mesh.from_pydata(p.tolist(), [], tris.tolist())
     return mesh
 
 

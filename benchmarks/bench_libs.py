@@ -32,18 +32,13 @@ CASES = [("spot", 2), ("spot", 3), ("spot", 4), ("hand", 3), ("hand", 4)]
 
 
 def triangles(name):
-    """(V, 3) positions and (T, 3) triangles (quads split along 0-2)."""
+    """(V, 3) positions and (T, 3) triangles (polygons split as fans)."""
+    sys.path.insert(0, os.path.join(ROOT, "tools"))
+    from objfile import read_obj
     path = os.path.join(DATA, "spot_quadrangulated.obj" if name == "spot" else "hand_lowres.obj")
-    verts, tris = [], []
-    with open(path) as fh:
-        for line in fh:
-            parts = line.split()
-            if parts and parts[0] == "v":
-                verts.append([float(x) for x in parts[1:4]])
-            elif parts and parts[0] == "f":
-                f = [int(x.split("/")[0]) - 1 for x in parts[1:]]
-                tris += [[f[0], f[k], f[k + 1]] for k in range(1, len(f) - 1)]
-    return np.array(verts), np.array(tris, dtype=np.int64)
+    p, cv, fo = read_obj(path)
+    tris = [[cv[a], cv[k], cv[k + 1]] for a, b in zip(fo[:-1], fo[1:]) for k in range(a + 1, b - 1)]
+    return p, np.array(tris, dtype=np.int64)
 
 
 def median_time(fn, repeats):

@@ -5,32 +5,14 @@ Flat layout of the engine: ``positions`` (V, 3), ``corner_verts`` (C,),
 """
 
 import math
+import os
+import sys
 
 import numpy as np
 
-
-def read_obj(path):
-    """Positions and faces of an OBJ file (``v`` and ``f`` lines only).
-
-    Returns
-    -------
-    positions : (V, 3) float64
-    corner_verts : (C,) int64
-    face_offsets : (F + 1,) int64
-    """
-    positions, faces = [], []
-    with open(path) as fh:
-        for line in fh:
-            parts = line.split()
-            if not parts:
-                continue
-            if parts[0] == "v":
-                positions.append([float(x) for x in parts[1:4]])
-            elif parts[0] == "f":
-                faces.append([int(p.split("/")[0]) - 1 for p in parts[1:]])
-    corner_verts = np.array([v for f in faces for v in f], dtype=np.int64)
-    face_offsets = np.concatenate(([0], np.cumsum([len(f) for f in faces]))).astype(np.int64)
-    return np.array(positions, dtype=np.float64), corner_verts, face_offsets
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                "tools"))
+from objfile import read_obj  # noqa: E402,F401  (tools/objfile.py, shared with tests)
 
 
 def pole_patch(valence, rings=4, radius=1.6, height=None, curvature=0.45, sphere=None):

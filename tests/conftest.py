@@ -23,6 +23,7 @@ os.symlink(ROOT, os.path.join(_PKG_DIR, "subdivision_shading"))
 atexit.register(shutil.rmtree, _PKG_DIR, ignore_errors=True)
 sys.path.insert(0, _PKG_DIR)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "tools"))
 
 import subdivision_shading  # noqa: E402
 

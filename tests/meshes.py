@@ -4,6 +4,8 @@ import os
 
 import numpy as np
 
+import objfile  # tools/objfile.py (tests/conftest.py puts tools/ on the path)
+
 DATA = os.path.join(os.path.dirname(__file__), "data")
 
 
@@ -15,18 +17,8 @@ def flat(faces):
 
 
 def read_obj(name):
-    """Positions and polygons of an OBJ file in tests/data (``v`` and ``f`` lines only)."""
-    positions, faces = [], []
-    with open(os.path.join(DATA, name)) as fh:
-        for line in fh:
-            parts = line.split()
-            if not parts:
-                continue
-            if parts[0] == "v":
-                positions.append([float(x) for x in parts[1:4]])
-            elif parts[0] == "f":
-                faces.append([int(p.split("/")[0]) - 1 for p in parts[1:]])
-    return (np.array(positions), *flat(faces))
+    """Positions and polygons of an OBJ file in tests/data."""
+    return objfile.read_obj(os.path.join(DATA, name))
 
 
 def tetrahedron():

@@ -11,6 +11,7 @@ import pytest
 from mathutils.kdtree import KDTree
 
 from meshes import read_obj
+from objfile import faces_of
 from subdivision_shading.ops_subdiv import subdivide
 
 
@@ -40,9 +41,8 @@ def blender_subsurf(obj, levels, boundary_smooth):
 
 def obj_from_file(name):
     p, cv, fo = read_obj(name)
-    faces = [cv[a:b].tolist() for a, b in zip(fo[:-1], fo[1:])]
     mesh = bpy.data.meshes.new(name)
-    mesh.from_pydata(p.tolist(), [], faces)
+    mesh.from_pydata(p.tolist(), [], faces_of(cv, fo))
     obj = bpy.data.objects.new(name, mesh)
     bpy.context.scene.collection.objects.link(obj)
     return obj

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from meshes import read_obj
+from objfile import faces_of
 
 pytestmark = pytest.mark.usefixtures("clean_scene")
 
@@ -25,7 +26,7 @@ def mesh_object(name, positions, faces):
 
 def from_file(name):
     p, cv, fo = read_obj(name)
-    return mesh_object(name, p, [cv[a:b].tolist() for a, b in zip(fo[:-1], fo[1:])])
+    return mesh_object(name, p, faces_of(cv, fo))
 
 
 def cone(k):
