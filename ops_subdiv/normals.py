@@ -188,7 +188,7 @@ def _heaviest_entry_normal(table, normals, rows):
     return np.asarray(normals)[[pick[int(x)] for x in rows]]
 
 
-def linear_average(table, normals):
+def linear_average(table, normals, count_fallbacks=False):
     """Subdivided normals by the linear rule: ``n' = normalize(S n)``.
 
     Where the weighted sum vanishes (normals that cancel out, e.g. the two
@@ -198,10 +198,12 @@ def linear_average(table, normals):
     ----------
     table : StencilTable
     normals : (table.n_cols, 3) float
+    count_fallbacks : bool
+        Also return how many rows fell back.
 
     Returns
     -------
-    (table.n_rows, 3) float64
+    (table.n_rows, 3) float64, and the fallback count if asked
     """
     summed = table.apply(normals)
     length = np.sqrt(np.einsum("ij,ij->i", summed, summed))
@@ -209,15 +211,15 @@ def linear_average(table, normals):
     gone = np.flatnonzero(~(length > 1e-9))
     if gone.size:
         out[gone] = normalize(_heaviest_entry_normal(table, normals, gone))
-    return out
+    return (out, int(gone.size)) if count_fallbacks else out
 
 
 def opposed_rows(table, normals, averages):
-    """Rows whose mask mixes normals from opposite hemispheres.
+    """Rows whose mask holds a normal more than 90 degrees from the row's average.
 
     The paper (§4.1) asks that the normals in a mask's support lie in a common
-    hemisphere; this flags the rows where some weighted normal points away
-    from the average (negative dot product).
+    hemisphere for the spherical average to be well defined; this checks the
+    hemisphere centred on the linear average (a sufficient test).
 
     Returns
     -------

@@ -392,7 +392,7 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
                 _per_vertex(base_normals, plan.n_input_verts, "base_normals", 3)))
     surface_weighting = ("ANGLE" if settings.normal_weighting == "CUSTOM"
                          else settings.normal_weighting)
-    iterations = n_opposed = undefined = 0
+    iterations = n_opposed = n_cancelled = undefined = 0
     for depth in range(settings.levels + 1):
         if depth == settings.normal_level and settings.normal_weighting != "CUSTOM":
             with clock("normals"):
@@ -406,16 +406,13 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
         if depth >= settings.normal_level:
             with clock("normals"):
                 coarse = normals
-                normals = linear_average(level.stencil, coarse)
-                # the hemisphere condition (§4.1) fails, if anywhere, on the first
-                # and coarsest step; the spherical average needs it at every step
-                spherical = settings.averaging == "SPHERICAL"
-                if spherical or depth == settings.normal_level:
+                normals, cancelled = linear_average(level.stencil, coarse, count_fallbacks=True)
+                n_cancelled += cancelled
+                if settings.averaging == "SPHERICAL":
+                    # the spherical average needs the mask's normals in a common
+                    # hemisphere (§4.1): rows without one keep the linear average
                     opposed = opposed_rows(level.stencil, coarse, normals)
                     n_opposed += int(opposed.sum())
-                if spherical:
-                    # the spherical average needs a common hemisphere (§4.1):
-                    # rows without one keep the linear average
                     spherical, it = spherical_average(level.stencil, coarse,
                                                       settings.spherical_tolerance,
                                                       settings.spherical_iterations)
@@ -430,7 +427,7 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
         subdivided_normals=normals, surface_normals=None, blend_weights=b,
         face_origin=plan.face_origin, levels=plan.levels, settings=settings,
         spherical_iterations=iterations, plan=plan,
-        warnings=plan.cleaned.warnings + _normal_warnings(n_opposed, undefined))
+        warnings=plan.cleaned.warnings + _normal_warnings(n_opposed, n_cancelled, undefined))
     if defer_surface:
         return result
     with clock("surface"):
@@ -442,13 +439,20 @@ def _undefined_warning(count):
             "around them); they point along +Z")
 
 
-def _normal_warnings(n_opposed, undefined):
+def _normal_warnings(n_opposed, n_cancelled, undefined):
+    """What the normal computation had to fall back on, as sentences."""
     out = []
     if undefined:
         out.append(_undefined_warning(undefined))
+    if n_cancelled:
+        out.append(f"{n_cancelled} subdivided normal(s) cancelled out (the normals in their "
+                   "mask point opposite ways) and took the normal of their heaviest mask "
+                   "vertex: raise Normal Level to start from a finer mesh's normals")
     if n_opposed:
-        out.append(f"{n_opposed} subdivided normal(s) mix normals from opposite hemispheres "
-                   "(paper §4.1): raise Normal Level to start from a finer mesh's normals")
+        out.append(f"{n_opposed} spherical average(s) kept the linear average: the normals in "
+                   "their mask lie more than 90 degrees from their mean, so they share no "
+                   "hemisphere around it (paper §4.1); raise Normal Level to start from a "
+                   "finer mesh's normals")
     return out
 
 

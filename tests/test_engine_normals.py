@@ -109,14 +109,26 @@ def test_spherical_average_satisfies_the_buss_fillmore_fixed_point(scheme):
     assert r.spherical_iterations > 1
 
 
-def test_opposed_normals_in_a_mask_are_reported_and_keep_the_linear_average():
+def test_spherical_average_without_a_common_hemisphere_keeps_the_linear_one_and_says_so():
     # a sheet folded flat along edge (0, 1): the two triangles face opposite ways
     p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.3, 0.3, 1e-3]], float)
     cv, fo = np.array([0, 1, 2, 1, 0, 3]), np.array([0, 3, 6])
     r = subdivide(p, cv, fo, scheme="LOOP", levels=1, averaging="SPHERICAL")
-    assert any("opposite hemispheres" in w for w in r.warnings)
+    assert any("kept the linear average" in w for w in r.warnings)
+    assert subdivide(p, cv, fo, scheme="LOOP", levels=1).warnings == []  # LINEAR is defined
     assert np.all(np.isfinite(r.normals))
     assert np.allclose(np.linalg.norm(r.normals, axis=1), 1)
+
+
+def test_normals_that_cancel_out_take_the_heaviest_mask_normal_and_say_so():
+    # boundary edges (0, 1) and (1, 3) whose end normals point exactly opposite ways
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.0]])
+    cv, fo = np.array([0, 1, 2, 1, 3, 2]), np.array([0, 3, 6])
+    n0 = np.array([[0, 0, 1], [0, 0, -1], [0, 0, 1], [0, 0, 1.0]])
+    r = subdivide(p, cv, fo, scheme="LOOP", levels=1, normal_weighting="CUSTOM",
+                  base_normals=n0)
+    assert any("2 subdivided normal(s) cancelled out" in w for w in r.warnings)
+    assert np.allclose(np.linalg.norm(r.subdivided_normals, axis=1), 1)
 
 
 def test_spherical_and_linear_averages_differ_on_a_coarse_mesh():

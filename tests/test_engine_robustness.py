@@ -23,10 +23,12 @@ def cone(k, height=1.0):
 def test_a_64_valent_pole_subdivides_to_finite_unit_normals(scheme):
     p, cv, fo = cone(64)
     r = subdivide(p, cv, fo, scheme=scheme, levels=2)
+    assert r.warnings == []
     # Butterfly's 64-point ring stencil reaches the far side of the cone, whose
-    # normals face away: the paper's hemisphere condition fails there and says so
-    assert all("opposite hemispheres" in w for w in r.warnings)
-    assert (r.warnings != []) == (scheme == "BUTTERFLY")
+    # normals face away: the spherical average's hemisphere condition fails there
+    s = subdivide(p, cv, fo, scheme=scheme, levels=2, averaging="SPHERICAL")
+    assert all("kept the linear average" in w for w in s.warnings)
+    assert (s.warnings != []) == (scheme == "BUTTERFLY")
     assert np.all(np.isfinite(r.positions))
     assert np.allclose(np.linalg.norm(r.normals, axis=1), 1)
     # the apex normal points up, by symmetry
