@@ -11,6 +11,8 @@ Half-edge convention: corner ``c`` stands for the directed edge from
 ``corner_verts[c]`` to ``corner_verts[corner_next[c]]`` inside its face.
 """
 
+from functools import cached_property
+
 import numpy as np
 
 from .errors import SubdivisionError, first_indices
@@ -126,13 +128,17 @@ class Topology:
                 f"(corners {first_indices(bad)})")
 
     def _build_corner_links(self):
-        fo, n = self.face_offsets, self.n_corners
         self.corner_face = np.repeat(np.arange(self.n_faces, dtype=INDEX), self.face_sizes)
+        self.corner_next, self.corner_prev = self._corner_links()
+
+    def _corner_links(self):
+        """Next and previous corner of every corner inside its face."""
+        fo, n = self.face_offsets, self.n_corners
         nxt = np.arange(1, n + 1, dtype=INDEX)
         nxt[fo[1:] - 1] = fo[:-1]
         prv = np.arange(-1, n - 1, dtype=INDEX)
         prv[fo[:-1]] = fo[1:] - 1
-        self.corner_next, self.corner_prev = nxt, prv
+        return nxt, prv
 
     def _build_edges(self):
         a = self.corner_verts
@@ -208,23 +214,49 @@ class Topology:
         n = corner_verts.size
         self.n_corners, self.n_faces = n, n // face_size
         self.face_offsets = np.arange(0, n + 1, face_size, dtype=INDEX)
-        self.face_sizes = np.full(self.n_faces, face_size, dtype=INDEX)
-        c = np.arange(n, dtype=INDEX)
-        self.corner_face = c // face_size
-        local = c - self.corner_face * face_size
-        self.corner_next = np.where(local == face_size - 1, c - (face_size - 1), c + 1)
-        self.corner_prev = np.where(local == 0, c + (face_size - 1), c - 1)
         self.edges, self.corner_edge, self.edge_corners = edges, corner_edge, edge_corners
-        self.edge_face_count = 1 + (edge_corners[:, 1] >= 0)
-        self.boundary_edge = edge_corners[:, 1] < 0
-        twin = np.full(n, -1, dtype=INDEX)
-        inner = ~self.boundary_edge
-        twin[edge_corners[inner, 0]] = edge_corners[inner, 1]
-        twin[edge_corners[inner, 1]] = edge_corners[inner, 0]
-        self.corner_twin = twin
         self.valence, self.vert_face_count = valence, vert_face_count
         self.boundary_vert = boundary_vert
+        # the per-corner links, twins and edge flags are computed on first use
+        # (the finest level is never refined, so it never needs most of them)
         return self
+
+    @cached_property
+    def face_sizes(self):
+        return np.diff(self.face_offsets)
+
+    @cached_property
+    def corner_face(self):
+        return np.repeat(np.arange(self.n_faces, dtype=INDEX), self.face_sizes)
+
+    @cached_property
+    def _links(self):
+        return self._corner_links()
+
+    @cached_property
+    def corner_next(self):
+        return self._links[0]
+
+    @cached_property
+    def corner_prev(self):
+        return self._links[1]
+
+    @cached_property
+    def edge_face_count(self):
+        return 1 + (self.edge_corners[:, 1] >= 0)
+
+    @cached_property
+    def boundary_edge(self):
+        return self.edge_corners[:, 1] < 0
+
+    @cached_property
+    def corner_twin(self):
+        ec = self.edge_corners
+        twin = np.full(self.n_corners, -1, dtype=INDEX)
+        inner = ec[:, 1] >= 0
+        twin[ec[inner, 0]] = ec[inner, 1]
+        twin[ec[inner, 1]] = ec[inner, 0]
+        return twin
 
     # -- derived quantities -----------------------------------------------
     @property
