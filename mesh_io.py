@@ -6,11 +6,11 @@ numpy arrays of Blender's own dtypes; the only Python loop over elements is
 weights.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import compat
+from . import attributes, compat, visualize
 
 POSITION = "position"
 CORNER_VERT = ".corner_vert"
@@ -20,10 +20,20 @@ MATERIAL_INDEX = "material_index"
 
 #: Attributes this add-on reads, rewrites or clears on purpose; any other
 #: user attribute (not starting with ".") is lost and reported as such.
+#: the operator's blend-weights output (properties.BLEND_WEIGHTS_ATTRIBUTE)
+BLEND_OUTPUT = "subdivision_shading_blend"
+
 HANDLED_ATTRIBUTES = frozenset({
     POSITION, MATERIAL_INDEX, compat.CUSTOM_NORMAL_ATTRIBUTE,
-    "sharp_face", "sharp_edge",
+    "sharp_face", "sharp_edge",  # the result is smooth-shaded everywhere
+    # the add-on's own outputs, written anew when asked for
+    BLEND_OUTPUT, *visualize.ATTRIBUTE_NAMES,
 })
+
+
+def skip_attributes(mesh):
+    """Attribute names handled on their own (or rewritten) rather than carried."""
+    return HANDLED_ATTRIBUTES | {layer.name for layer in mesh.uv_layers}
 
 
 class BlendWeightsError(ValueError):
@@ -56,6 +66,10 @@ class MeshInput:
     uv_maps: list  # of UVMap
     n_faces: int  # faces of the Blender mesh
     n_triangulated: int  # faces with more than 3 corners that were triangulated
+    corner_source: np.ndarray = None  # (C, ) mesh corner of every engine corner
+    face_source: np.ndarray = None  # (F, ) mesh face of every engine face
+    attributes: list = field(default_factory=list)  # of attributes.Attribute, mesh domains
+    shape_keys: list = field(default_factory=list)  # of attributes.ShapeKey
 
 
 @dataclass
@@ -71,6 +85,8 @@ class MeshOutput:
     uv_maps: list  # of UVMap, values per output corner
     normals: np.ndarray | None  # (V', 3) float32, None: computed while writing
     blend_weights: np.ndarray | None  # (V', ) float32, or None to not store
+    attributes: list = field(default_factory=list)  # of attributes.Attribute
+    shape_keys: list = field(default_factory=list)  # of attributes.ShapeKey
 
 
 def _get(collection, prop, count, width, dtype):
@@ -192,6 +208,10 @@ def triangulated(mesh_input, tri_corners, tri_faces):
         ],
         n_faces=mesh_input.n_faces,
         n_triangulated=int(np.count_nonzero(face_sizes > 3)),
+        corner_source=corners,
+        face_source=tri_faces,
+        attributes=mesh_input.attributes,
+        shape_keys=mesh_input.shape_keys,
     )
 
 
@@ -218,6 +238,10 @@ def read_mesh(mesh, triangles_only):
         uv_maps=read_uv_maps(mesh),
         n_faces=len(mesh.polygons),
         n_triangulated=0,
+        corner_source=np.arange(len(mesh.loops)),
+        face_source=np.arange(len(mesh.polygons)),
+        attributes=attributes.read_attributes(mesh, skip_attributes(mesh)),
+        shape_keys=attributes.read_shape_keys(mesh),
     )
     if triangles_only and np.any(np.diff(face_offsets) > 3):
         mesh_input = triangulated(mesh_input, *read_loop_triangles(mesh))
@@ -348,16 +372,16 @@ def dropped_data(mesh, has_vertex_groups):
     Returns
     -------
     list of str
-        User attributes other than positions, material indices, UV maps and
-        normals / sharpness, then ``"vertex group weights"`` and the number of
-        loose edges, if any.
+        User attributes that are not carried (edge attributes, unusual
+        types), then ``"vertex group weights"`` and the number of loose
+        edges, if any.
     """
-    uv_names = {layer.name for layer in mesh.uv_layers}
+    skip = skip_attributes(mesh)
     names = [
-        attribute.name for attribute in mesh.attributes
-        if not attribute.name.startswith(".")
-        and attribute.name not in HANDLED_ATTRIBUTES
-        and attribute.name not in uv_names
+        f"{attribute.name} ({attribute.domain.lower()} {attribute.data_type.lower()})"
+        for attribute in mesh.attributes
+        if not attribute.name.startswith(".") and attribute.name not in skip
+        and not attributes.carried(attribute)
     ]
     if has_vertex_groups:
         names.append("vertex group weights")
@@ -407,7 +431,12 @@ def build_output(mesh_input, result, store_blend_weights):
                   uv.active, uv.active_render)
             for i, uv in enumerate(uv_maps)
         ]
+    rule = "LINEAR" if result.settings.geometry == "FLAT" else "SUBDIVISION"
+    carried = [attributes.carry(a, result, mesh_input.corner_source, mesh_input.face_source,
+                                rule) for a in mesh_input.attributes]
     return MeshOutput(
+        attributes=carried,
+        shape_keys=attributes.carry_shape_keys(mesh_input.shape_keys, result, rule),
         positions=np.ascontiguousarray(result.positions, dtype=np.float32).ravel(),
         corner_verts=np.ascontiguousarray(result.corner_verts, dtype=np.int32),
         loop_starts=np.ascontiguousarray(result.face_offsets[:-1], dtype=np.int32),
@@ -481,6 +510,7 @@ def write_mesh(mesh, output, blend_attribute_name, final_normals=None):
     if output.material_index is not None:
         _write_attribute(mesh, MATERIAL_INDEX, 'INT', 'FACE', "value", output.material_index)
     _write_uv_maps(mesh, output.uv_maps)
+    attributes.write_attributes(mesh, output.attributes)
     if output.blend_weights is not None:
         _write_attribute(mesh, blend_attribute_name, 'FLOAT', 'POINT', "value",
                          output.blend_weights)

@@ -11,7 +11,7 @@ import bpy
 
 import numpy as np
 
-from . import compat, mesh_io, preferences, visualize
+from . import attributes, compat, mesh_io, preferences, visualize
 from .cache import ResultCache, result_key, topology_key
 from .ops_subdiv import SubdivisionError, subdivide
 from .panels import draw_settings
@@ -216,8 +216,6 @@ def check_job(job, settings, limit):
             raise Cancel(message)
     if mesh.is_editmode:
         raise Cancel(f"'{name}' is in Edit Mode; switch to Object Mode")
-    if mesh.shape_keys is not None:
-        raise Cancel(f"'{name}' has shape keys; apply or remove them first")
     estimate = estimate_output_faces(
         len(mesh.polygons), len(mesh.loops), settings.scheme, settings.levels)
     if estimate > limit:
@@ -322,7 +320,6 @@ def compute_job(job, settings, props, messages):
     for warning in result.warnings:
         messages.append(('WARNING', object_message(obj.name, warning)))
     dropped = mesh_io.dropped_data(mesh, any(len(o.vertex_groups) for o in job.objects))
-    dropped = [name for name in dropped if name not in visualize.ATTRIBUTE_NAMES]
     if dropped:
         messages.append(('WARNING', dropped_data_message(obj.name, dropped)))
     job.output = mesh_io.build_output(mesh_input, result, props.store_blend_weights)
@@ -356,7 +353,11 @@ def write_job(job, props):
         RESULTS.store(*job.cache_key, job.result)
         return job.result.normals
 
+    owner = job.objects[0]
+    if job.output.shape_keys:
+        owner.shape_key_clear()  # recreated below at the new vertex count
     mesh_io.write_mesh(job.mesh, job.output, BLEND_WEIGHTS_ATTRIBUTE, final_normals)
+    attributes.write_shape_keys(owner, job.output.shape_keys)
     visualize.write_after_run(job.mesh, props.visualize, job.blend_weights)
     for obj in job.objects:
         copy_settings(props, obj.subdivision_shading)

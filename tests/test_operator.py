@@ -471,11 +471,11 @@ def test_custom_weighting_without_custom_normals_warns(addon, capfd):
     assert "has no custom normals" in capfd.readouterr().out
 
 
-def test_dropped_attributes_are_reported(addon, capfd):
+def test_edge_attributes_are_reported_as_not_carried(addon, capfd):
     obj = add_cube()
-    obj.data.attributes.new("temperature", 'FLOAT', 'POINT')
+    obj.data.attributes.new("temperature", 'FLOAT', 'EDGE')
     run(levels=1)
-    assert "not carried over: temperature" in capfd.readouterr().out
+    assert "not carried over: temperature (edge float)" in capfd.readouterr().out
 
 
 def test_loose_edges_are_dropped_with_a_warning(addon, capfd):
@@ -488,6 +488,51 @@ def test_loose_edges_are_dropped_with_a_warning(addon, capfd):
     assert "not carried over: 1 loose edge" in capfd.readouterr().out
     assert len(obj.data.vertices) == 6 + 4 + 1  # loose vertices stay, the edge goes
     assert len(obj.data.edges) == 12
+
+
+def read_attribute(mesh, name, prop, width, dtype, count):
+    values = np.empty(count * width, dtype)
+    mesh.attributes[name].data.foreach_get(prop, values)
+    return values.reshape(count, width)
+
+
+def test_point_attributes_go_through_the_same_stencils_as_positions(addon):
+    obj = add_cube()
+    x = positions(obj.data)[:, 0].copy()
+    obj.data.attributes.new("x", 'FLOAT', 'POINT').data.foreach_set("value", x)
+    run(levels=2)
+    got = read_attribute(obj.data, "x", "value", 1, np.float32, len(obj.data.vertices))
+    np.testing.assert_allclose(got[:, 0], positions(obj.data)[:, 0], atol=1e-6)
+
+
+def test_face_attributes_are_copied_to_the_child_faces(addon):
+    obj = add_cube()
+    obj.data.attributes.new("id", 'INT', 'FACE').data.foreach_set(
+        "value", np.arange(6, dtype=np.int32))
+    expected = engine_result(obj.data, levels=2).face_origin
+    run(levels=2)
+    got = read_attribute(obj.data, "id", "value", 1, np.int32, len(obj.data.polygons))
+    np.testing.assert_array_equal(got[:, 0], expected)
+
+
+def test_corner_colours_constant_per_face_stay_constant_per_child_face(addon):
+    obj = add_cube()
+    colours = np.repeat(np.random.default_rng(1).random((6, 4)).astype(np.float32), 4, axis=0)
+    obj.data.attributes.new("paint", 'FLOAT_COLOR', 'CORNER').data.foreach_set(
+        "color", colours.ravel())
+    expected = engine_result(obj.data, levels=1).face_origin
+    run(levels=1)
+    got = read_attribute(obj.data, "paint", "color", 4, np.float32, len(obj.data.loops))
+    np.testing.assert_allclose(got, np.repeat(colours[::4][expected], 4, axis=0), atol=1e-6)
+
+
+def test_boolean_point_attributes_stay_boolean(addon):
+    obj = add_cube()
+    obj.data.attributes.new("mask", 'BOOLEAN', 'POINT').data.foreach_set(
+        "value", np.ones(8, dtype=bool))
+    run(levels=1)
+    got = read_attribute(obj.data, "mask", "value", 1, bool, len(obj.data.vertices))
+    assert got.all()
 
 
 # --- selection -----------------------------------------------------------------------
@@ -615,13 +660,26 @@ def test_blend_attribute_of_wrong_type_cancels(addon):
     assert_untouched(obj.data, before)
 
 
-def test_shape_keys_cancel(addon):
+def test_shape_keys_are_subdivided_through_the_same_stencils(addon):
     obj = add_cube()
     obj.shape_key_add(name="Basis")
-    before = snapshot(obj.data)
-    assert "shape keys" in run_expect_error(levels=1)
-    assert_untouched(obj.data, before)
-
+    up = obj.shape_key_add(name="Up")
+    up.data[0].co = (-1.0, -1.0, -3.0)
+    up.value, up.slider_max = 0.7, 2.0
+    cage = np.empty(24, np.float32)
+    up.data.foreach_get("co", cage)
+    mesh = obj.data
+    cv, fo = corner_verts(mesh), face_offsets(mesh)
+    run(levels=2)
+    blocks = obj.data.shape_keys.key_blocks
+    assert [kb.name for kb in blocks] == ["Basis", "Up"]
+    assert blocks["Up"].value == pytest.approx(0.7) and blocks["Up"].slider_max == 2.0
+    assert blocks["Up"].relative_key.name == "Basis"
+    got = np.empty(len(obj.data.vertices) * 3, np.float32)
+    blocks["Up"].data.foreach_get("co", got)
+    from subdivision_shading.ops_subdiv import subdivide
+    expected = subdivide(cage.reshape(-1, 3), cv, fo, levels=2).positions
+    np.testing.assert_allclose(got.reshape(-1, 3), expected, atol=1e-5)
 
 def test_too_many_output_faces_cancels_with_the_estimate(addon):
     bpy.ops.mesh.primitive_grid_add(x_subdivisions=100, y_subdivisions=100)

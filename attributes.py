@@ -1,0 +1,182 @@
+"""Generic mesh attributes and shape keys carried through the subdivision.
+
+An artist's colours, masks, weights and expressions must survive the
+operator.  Every user attribute on the point, corner and face domain, and
+every shape key, goes through the same plan as the positions:
+
+* **point** attributes: the scheme's stencils, like the positions (linear
+  interpolation with ``geometry='FLAT'``);
+* **corner** attributes (face-varying): linear inside each coarse face, like
+  UV maps;
+* **face** attributes: copied to the child faces;
+* **shape keys**: every key's positions through the same stencils as the
+  mesh's positions, so each expression is the subdivision of its own cage.
+
+Integer and boolean values are interpolated as numbers and rounded (a
+boolean is true where most of its neighbourhood is).  Edge attributes are not
+carried yet (they are reported).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: data type -> (foreach property, values per element, numpy dtype)
+LAYOUT = {
+    'FLOAT': ("value", 1, np.float32),
+    'FLOAT_VECTOR': ("vector", 3, np.float32),
+    'FLOAT2': ("vector", 2, np.float32),
+    'FLOAT_COLOR': ("color", 4, np.float32),
+    'BYTE_COLOR': ("color", 4, np.float32),
+    'QUATERNION': ("value", 4, np.float32),
+    'INT': ("value", 1, np.int32),
+    'INT8': ("value", 1, np.int8),
+    'INT32_2D': ("value", 2, np.int32),
+    'BOOLEAN': ("value", 1, bool),
+}
+CARRIED_DOMAINS = ('POINT', 'CORNER', 'FACE')
+
+
+@dataclass
+class Attribute:
+    """One attribute's values, one row per element of its domain."""
+
+    name: str
+    domain: str
+    data_type: str
+    values: np.ndarray  # (n, width)
+
+
+@dataclass
+class ShapeKey:
+    """One shape key: its positions and the settings to restore."""
+
+    name: str
+    positions: np.ndarray  # (V, 3) float32
+    value: float
+    slider_min: float
+    slider_max: float
+    mute: bool
+    relative_key: str
+    vertex_group: str
+    interpolation: str
+
+
+def carried(attribute):
+    """Whether an attribute of this domain and type is carried."""
+    return attribute.domain in CARRIED_DOMAINS and attribute.data_type in LAYOUT
+
+
+def read_attributes(mesh, skip):
+    """The carried user attributes of a mesh (names in ``skip`` and internal
+    ``.`` names left out).
+
+    Returns
+    -------
+    list of Attribute
+    """
+    counts = {'POINT': len(mesh.vertices), 'CORNER': len(mesh.loops),
+              'FACE': len(mesh.polygons)}
+    out = []
+    for attribute in mesh.attributes:
+        if attribute.name.startswith(".") or attribute.name in skip or not carried(attribute):
+            continue
+        prop, width, dtype = LAYOUT[attribute.data_type]
+        values = np.empty(counts[attribute.domain] * width, dtype=dtype)
+        attribute.data.foreach_get(prop, values)
+        out.append(Attribute(attribute.name, attribute.domain, attribute.data_type,
+                             values.reshape(-1, width)))
+    return out
+
+
+def _cast(values, data_type):
+    """Interpolated float values back to the attribute's own type."""
+    dtype = LAYOUT[data_type][2]
+    if dtype is bool:
+        return values >= 0.5
+    if np.issubdtype(dtype, np.integer):
+        info = np.iinfo(dtype)
+        return np.clip(np.rint(values), info.min, info.max).astype(dtype)
+    if data_type == 'BYTE_COLOR':
+        values = np.clip(values, 0.0, 1.0)
+    return values.astype(dtype)
+
+
+def carry(attribute, result, corner_source, face_source, vertex_rule):
+    """An attribute's values on the subdivided mesh.
+
+    Parameters
+    ----------
+    attribute : Attribute
+    result : ops_subdiv.SubdivisionResult
+    corner_source, face_source : (C_in,), (F_in,) int
+        The mesh corner / face of every corner / face the engine got (they
+        differ from the identity when the mesh was triangulated).
+    vertex_rule : {'SUBDIVISION', 'LINEAR'}
+
+    Returns
+    -------
+    Attribute
+    """
+    v = attribute.values
+    if attribute.domain == 'POINT':
+        out = result.interpolate_vertices(v.astype(np.float64), rule=vertex_rule)
+    elif attribute.domain == 'CORNER':
+        out = result.interpolate_corners(v[corner_source].astype(np.float64))
+    else:
+        out = v[face_source][result.face_origin]
+    return Attribute(attribute.name, attribute.domain, attribute.data_type,
+                     _cast(np.asarray(out), attribute.data_type))
+
+
+def write_attributes(mesh, attributes):
+    """Create the carried attributes on the written mesh."""
+    for a in attributes:
+        existing = mesh.attributes.get(a.name)
+        if existing is not None:
+            mesh.attributes.remove(existing)
+        prop = LAYOUT[a.data_type][0]
+        mesh.attributes.new(a.name, a.data_type, a.domain).data.foreach_set(
+            prop, np.ascontiguousarray(a.values).ravel())
+
+
+def read_shape_keys(mesh):
+    """Every shape key of a mesh, with its settings (empty list if none)."""
+    if mesh.shape_keys is None:
+        return []
+    out = []
+    for kb in mesh.shape_keys.key_blocks:
+        co = np.empty(len(kb.data) * 3, dtype=np.float32)
+        kb.data.foreach_get("co", co)
+        out.append(ShapeKey(kb.name, co.reshape(-1, 3), kb.value, kb.slider_min,
+                            kb.slider_max, kb.mute, kb.relative_key.name, kb.vertex_group,
+                            kb.interpolation))
+    return out
+
+
+def carry_shape_keys(keys, result, vertex_rule):
+    """Every key's positions through the plan of ``result``."""
+    return [ShapeKey(k.name, result.interpolate_vertices(k.positions.astype(np.float64),
+                                                         rule=vertex_rule).astype(np.float32),
+                     k.value, k.slider_min, k.slider_max, k.mute, k.relative_key,
+                     k.vertex_group, k.interpolation)
+            for k in keys]
+
+
+def write_shape_keys(obj, keys):
+    """Recreate the shape keys on ``obj``'s (already written) mesh, in order."""
+    if not keys:
+        return
+    blocks = {}
+    for k in keys:
+        kb = obj.shape_key_add(name=k.name, from_mix=False)
+        kb.data.foreach_set("co", np.ascontiguousarray(k.positions).ravel())
+        blocks[k.name] = kb
+    for k in keys:
+        kb = blocks[k.name]
+        kb.slider_min, kb.slider_max = k.slider_min, k.slider_max
+        kb.value, kb.mute, kb.interpolation = k.value, k.mute, k.interpolation
+        kb.vertex_group = k.vertex_group
+        if k.relative_key in blocks:
+            kb.relative_key = blocks[k.relative_key]
+    obj.data.update()
