@@ -10,12 +10,17 @@ every shape key, goes through the same plan as the positions:
   UV maps;
 * **face** attributes: copied to the child faces;
 * **shape keys**: every key's positions through the same stencils as the
-  mesh's positions, so each expression is the subdivision of its own cage.
+  mesh's positions, so each expression is the subdivision of its own cage;
+* **vertex groups**: every group's weights through the same stencils, written
+  back in bulk by converting float attributes (Blender's own "Convert
+  Attribute" to vertex group), so a rig's armature weights survive.
 
 Integer and boolean values are interpolated as numbers and rounded (a
 boolean is true where most of its neighbourhood is).  Edge attributes are not
 carried yet (they are reported).
 """
+
+import bpy
 
 from dataclasses import dataclass
 
@@ -180,3 +185,55 @@ def write_shape_keys(obj, keys):
         if k.relative_key in blocks:
             kb.relative_key = blocks[k.relative_key]
     obj.data.update()
+
+
+@dataclass
+class VertexGroups:
+    """All vertex groups of an object: names in order, weights, the active one."""
+
+    names: list
+    weights: np.ndarray  # (G, V) float
+    active_index: int
+
+
+def read_vertex_groups(obj, mesh, read_weights):
+    """The object's vertex groups (None if it has none).
+
+    ``read_weights(mesh, n_groups) -> (G, V)`` reads the weights (the one
+    per-vertex loop, in mesh_io).
+    """
+    if obj is None or len(obj.vertex_groups) == 0:
+        return None
+    names = [g.name for g in obj.vertex_groups]
+    return VertexGroups(names, read_weights(mesh, len(names)), obj.vertex_groups.active_index)
+
+
+def carry_vertex_groups(groups, result, vertex_rule):
+    """Every group's weights on the subdivided mesh, clamped to [0, 1]."""
+    if groups is None:
+        return None
+    weights = result.interpolate_vertices(groups.weights.T, rule=vertex_rule).T
+    return VertexGroups(groups.names, np.clip(weights, 0.0, 1.0), groups.active_index)
+
+
+def write_vertex_groups(obj, groups):
+    """Recreate the vertex groups, in order, on ``obj``'s written mesh.
+
+    Each group is written as a float point attribute of its name and turned
+    into a vertex group by Blender's attribute conversion (a bulk write; the
+    Python API has no other).  Vertices of weight 0 stay out of the group.
+    """
+    if groups is None:
+        return
+    mesh = obj.data
+    for name, weights in zip(groups.names, groups.weights):
+        existing = mesh.attributes.get(name)
+        if existing is not None:  # an attribute of the same name would be overwritten
+            mesh.attributes.remove(existing)
+        attribute = mesh.attributes.new(name, 'FLOAT', 'POINT')
+        attribute.data.foreach_set("value", np.ascontiguousarray(weights, dtype=np.float32))
+        mesh.attributes.active = attribute
+        with bpy.context.temp_override(object=obj, active_object=obj):
+            bpy.ops.geometry.attribute_convert(mode='VERTEX_GROUP')
+    if 0 <= groups.active_index < len(obj.vertex_groups):
+        obj.vertex_groups.active_index = groups.active_index

@@ -70,6 +70,7 @@ class MeshInput:
     face_source: np.ndarray = None  # (F, ) mesh face of every engine face
     attributes: list = field(default_factory=list)  # of attributes.Attribute, mesh domains
     shape_keys: list = field(default_factory=list)  # of attributes.ShapeKey
+    vertex_groups: object = None  # attributes.VertexGroups of the object, or None
 
 
 @dataclass
@@ -87,6 +88,7 @@ class MeshOutput:
     blend_weights: np.ndarray | None  # (V', ) float32, or None to not store
     attributes: list = field(default_factory=list)  # of attributes.Attribute
     shape_keys: list = field(default_factory=list)  # of attributes.ShapeKey
+    vertex_groups: object = None  # attributes.VertexGroups, or None
 
 
 def _get(collection, prop, count, width, dtype):
@@ -212,10 +214,11 @@ def triangulated(mesh_input, tri_corners, tri_faces):
         face_source=tri_faces,
         attributes=mesh_input.attributes,
         shape_keys=mesh_input.shape_keys,
+        vertex_groups=mesh_input.vertex_groups,
     )
 
 
-def read_mesh(mesh, triangles_only):
+def read_mesh(mesh, triangles_only, obj=None):
     """Read a mesh for the engine.
 
     Parameters
@@ -224,6 +227,8 @@ def read_mesh(mesh, triangles_only):
     triangles_only : bool
         The scheme needs triangles: faces with more than three corners are
         triangulated with Blender's own triangulation.
+    obj : bpy.types.Object, optional
+        An object using the mesh, for its vertex groups.
 
     Returns
     -------
@@ -242,6 +247,7 @@ def read_mesh(mesh, triangles_only):
         face_source=np.arange(len(mesh.polygons)),
         attributes=attributes.read_attributes(mesh, skip_attributes(mesh)),
         shape_keys=attributes.read_shape_keys(mesh),
+        vertex_groups=attributes.read_vertex_groups(obj, mesh, read_vertex_groups),
     )
     if triangles_only and np.any(np.diff(face_offsets) > 3):
         mesh_input = triangulated(mesh_input, *read_loop_triangles(mesh))
@@ -299,27 +305,38 @@ def read_base_normals(mesh):
     return normals, bool(mesh.has_custom_normals)
 
 
-def read_vertex_group(mesh, group_index):
-    """Weights of one vertex group for every vertex (0 where not in the group).
+def read_vertex_groups(mesh, n_groups):
+    """Weights of every vertex group for every vertex (0 where not in a group).
 
-    This is the one Python loop over vertices: Blender has no bulk access
-    to vertex-group weights.
+    This is the one Python loop over vertices: Blender has no bulk read of
+    vertex-group weights.  It runs on the coarse input mesh only.
 
     Parameters
     ----------
     mesh : bpy.types.Mesh
-    group_index : int
+    n_groups : int
+        Number of vertex groups (of the object using the mesh).
+
+    Returns
+    -------
+    (n_groups, V) float64 array
+    """
+    weights = np.zeros((n_groups, len(mesh.vertices)))
+    for vertex in mesh.vertices:
+        for element in vertex.groups:
+            if element.group < n_groups:
+                weights[element.group, vertex.index] = element.weight
+    return weights
+
+
+def read_vertex_group(mesh, group_index):
+    """Weights of one vertex group for every vertex (0 where not in the group).
 
     Returns
     -------
     (V, ) float64 array
     """
-    weights = np.zeros(len(mesh.vertices))
-    for vertex in mesh.vertices:
-        for element in vertex.groups:
-            if element.group == group_index:
-                weights[vertex.index] = element.weight
-    return weights
+    return read_vertex_groups(mesh, group_index + 1)[group_index]
 
 
 def read_blend_weights(obj, mesh, name):
@@ -360,21 +377,18 @@ def read_blend_weights(obj, mesh, name):
         f"'{obj.name}' has no float point attribute or vertex group named '{name}'")
 
 
-def dropped_data(mesh, has_vertex_groups):
+def dropped_data(mesh):
     """Names of the mesh data that subdivision does not carry over.
 
     Parameters
     ----------
     mesh : bpy.types.Mesh
-    has_vertex_groups : bool
-        Whether an object of this mesh has vertex groups (their weights are lost).
 
     Returns
     -------
     list of str
         User attributes that are not carried (edge attributes, unusual
-        types), then ``"vertex group weights"`` and the number of loose
-        edges, if any.
+        types), then the number of loose edges, if any.
     """
     skip = skip_attributes(mesh)
     names = [
@@ -383,8 +397,6 @@ def dropped_data(mesh, has_vertex_groups):
         if not attribute.name.startswith(".") and attribute.name not in skip
         and not attributes.carried(attribute)
     ]
-    if has_vertex_groups:
-        names.append("vertex group weights")
     loose = count_loose_edges(mesh)
     if loose:
         names.append(f"{loose} loose edge{'s' if loose > 1 else ''}")
@@ -437,6 +449,7 @@ def build_output(mesh_input, result, store_blend_weights):
     return MeshOutput(
         attributes=carried,
         shape_keys=attributes.carry_shape_keys(mesh_input.shape_keys, result, rule),
+        vertex_groups=attributes.carry_vertex_groups(mesh_input.vertex_groups, result, rule),
         positions=np.ascontiguousarray(result.positions, dtype=np.float32).ravel(),
         corner_verts=np.ascontiguousarray(result.corner_verts, dtype=np.int32),
         loop_starts=np.ascontiguousarray(result.face_offsets[:-1], dtype=np.int32),

@@ -295,7 +295,8 @@ def compute_job(job, settings, props, messages):
     Cancel
     """
     mesh, obj = job.mesh, job.objects[0]
-    mesh_input = mesh_io.read_mesh(mesh, triangles_only=settings.scheme in TRIANGLE_SCHEMES)
+    mesh_input = mesh_io.read_mesh(mesh, triangles_only=settings.scheme in TRIANGLE_SCHEMES,
+                                   obj=obj)
     if mesh_input.n_triangulated:
         messages.append(('INFO', triangulation_message(
             obj.name, mesh_input.n_triangulated, settings.scheme)))
@@ -319,7 +320,7 @@ def compute_job(job, settings, props, messages):
 
     for warning in result.warnings:
         messages.append(('WARNING', object_message(obj.name, warning)))
-    dropped = mesh_io.dropped_data(mesh, any(len(o.vertex_groups) for o in job.objects))
+    dropped = mesh_io.dropped_data(mesh)
     if dropped:
         messages.append(('WARNING', dropped_data_message(obj.name, dropped)))
     job.output = mesh_io.build_output(mesh_input, result, props.store_blend_weights)
@@ -358,6 +359,7 @@ def write_job(job, props):
         owner.shape_key_clear()  # recreated below at the new vertex count
     mesh_io.write_mesh(job.mesh, job.output, BLEND_WEIGHTS_ATTRIBUTE, final_normals)
     attributes.write_shape_keys(owner, job.output.shape_keys)
+    attributes.write_vertex_groups(owner, job.output.vertex_groups)
     visualize.write_after_run(job.mesh, props.visualize, job.blend_weights)
     for obj in job.objects:
         copy_settings(props, obj.subdivision_shading)

@@ -526,6 +526,29 @@ def test_corner_colours_constant_per_face_stay_constant_per_child_face(addon):
     np.testing.assert_allclose(got, np.repeat(colours[::4][expected], 4, axis=0), atol=1e-6)
 
 
+def test_vertex_groups_keep_their_names_order_and_subdivided_weights(addon):
+    obj = add_cube()
+    first = obj.vertex_groups.new(name="first")
+    second = obj.vertex_groups.new(name="second")
+    first.add(list(range(8)), 1.0, 'REPLACE')
+    second.add([0, 1, 2, 3], 0.5, 'REPLACE')
+    obj.vertex_groups.active_index = 0
+    weights = np.zeros((8, 1))
+    weights[[0, 1, 2, 3], 0] = 0.5
+    expected = engine_result(obj.data, levels=2).interpolate_vertices(weights, "SUBDIVISION")
+    run(levels=2)
+    assert [g.name for g in obj.vertex_groups] == ["first", "second"]
+    assert obj.vertex_groups.active_index == 0
+    n = len(obj.data.vertices)
+    got = np.zeros(n)
+    for v in obj.data.vertices:  # test-side read of the result
+        for g in v.groups:
+            if g.group == 1:
+                got[v.index] = g.weight
+    np.testing.assert_allclose(got, expected[:, 0], atol=1e-6)
+    assert all(obj.vertex_groups["first"].weight(i) == pytest.approx(1.0) for i in range(n))
+
+
 def test_boolean_point_attributes_stay_boolean(addon):
     obj = add_cube()
     obj.data.attributes.new("mask", 'BOOLEAN', 'POINT').data.foreach_set(
