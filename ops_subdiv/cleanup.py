@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import SubdivisionError, first_indices
-from .topology import INDEX, group_sorted
+from .topology import INDEX, check_arrays, group_sorted
 
 
 @dataclass
@@ -56,24 +56,6 @@ class Cleaned:
     corner_origin: np.ndarray = None
     face_origin: np.ndarray = None
     warnings: list = field(default_factory=list)
-
-
-def check_arrays(n_verts, corner_verts, face_offsets):
-    """Raise :class:`SubdivisionError` unless the arrays describe polygons at all."""
-    cv, fo = np.asarray(corner_verts), np.asarray(face_offsets)
-    if cv.ndim != 1 or fo.ndim != 1 or fo.size < 1:
-        raise SubdivisionError(
-            "corner_verts and face_offsets must be 1-D arrays "
-            f"(got shapes {cv.shape} and {fo.shape})")
-    if fo[0] != 0 or fo[-1] != cv.size or np.any(np.diff(fo) < 0):
-        raise SubdivisionError(
-            "face_offsets must rise from 0 to the number of corners "
-            f"({cv.size}); got {int(fo[0])} ... {int(fo[-1])}")
-    if cv.size and (cv.min() < 0 or cv.max() >= n_verts):
-        bad = (cv < 0) | (cv >= n_verts)
-        raise SubdivisionError(
-            f"{int(bad.sum())} corner(s) name a vertex outside 0..{n_verts - 1} "
-            f"(corners {first_indices(bad)})")
 
 
 def _faces_of(face_offsets):

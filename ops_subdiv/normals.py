@@ -62,6 +62,12 @@ def _diff(xyz, i, j):
 
 
 def _face_area_columns(topo, xyz):
+    """Vector area of every face (direction = normal, length = area), as columns.
+
+    Triangles use ``(p1 - p0) x (p2 - p0) / 2``, quads the diagonals
+    ``(p2 - p0) x (p3 - p1) / 2``, other polygons Newell's sum about the face
+    centroid; all three equal the vector area of the polygon.
+    """
     sizes = topo.face_sizes
     if sizes.size and sizes.min() == sizes.max() and sizes[0] in (3, 4):
         q = topo.corner_verts.reshape(-1, sizes[0])
@@ -77,42 +83,14 @@ def _face_area_columns(topo, xyz):
     return tuple(0.5 * np.add.reduceat(c, starts) for c in _cross(rel, nxt))
 
 
-def face_normals(topo, positions):
-    """Area vectors of every face: direction = normal, length = area.
-
-    Triangles use ``(p1 - p0) x (p2 - p0) / 2``, quads the diagonals
-    ``(p2 - p0) x (p3 - p1) / 2``, other polygons Newell's sum about the
-    face centroid; all three equal the vector area of the polygon.
-
-    Parameters
-    ----------
-    topo : Topology
-    positions : (V, 3) float
-
-    Returns
-    -------
-    (F, 3) float64
-    """
-    return np.stack(_face_area_columns(topo, _columns(positions)), axis=1)
-
-
 def _corner_angle_columns(topo, xyz):
+    """The interior angle of every face corner, in radians."""
     a = topo.corner_verts
     d = _diff(xyz, a[topo.corner_next], a)  # each corner's outgoing edge
     back = tuple(-c[topo.corner_prev] for c in d)  # and its incoming edge, reversed
     cx, cy, cz = _cross(d, back)
     dot = d[0] * back[0] + d[1] * back[1] + d[2] * back[2]
     return np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), dot)
-
-
-def corner_angles(topo, positions):
-    """The interior angle of every face corner, in radians.
-
-    Returns
-    -------
-    (C,) float64
-    """
-    return _corner_angle_columns(topo, _columns(positions))
 
 
 def vertex_normals(topo, positions, weighting="ANGLE"):
@@ -252,23 +230,6 @@ def _exp_map(base, tangent):
     direction = np.divide(tangent, length[:, None], out=np.zeros_like(tangent),
                           where=length[:, None] > 0)
     return normalize(np.cos(length)[:, None] * base + np.sin(length)[:, None] * direction)
-
-
-def spherical_residual(table, normals, averages):
-    """Length of ``sum_i w_i log_n(n_i)`` for each row: zero at the spherical average.
-
-    This is the fixed-point condition of Buss & Fillmore's average (the paper's
-    §3: the weighted combination of the normals mapped into the exponential map
-    at ``n`` reproduces ``n``).
-
-    Returns
-    -------
-    (table.n_rows,) float64
-    """
-    normals = np.asarray(normals, dtype=np.float64)
-    logs = _log_map(averages[table.rows], normals[table.cols])
-    s = row_sums(table.rows, logs * table.weights[:, None], table.n_rows)
-    return np.sqrt(np.einsum("ij,ij->i", s, s))
 
 
 def spherical_average(table, normals, tolerance=1e-6, max_iterations=20):

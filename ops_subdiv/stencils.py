@@ -60,12 +60,6 @@ class StencilTable:
         self.weights = np.ascontiguousarray(weights, dtype=np.float64)
         self.n_rows, self.n_cols = int(n_rows), int(n_cols)
 
-    @classmethod
-    def identity(cls, n):
-        """The table that copies ``n`` values."""
-        idx = np.arange(n, dtype=INDEX)
-        return cls(idx, idx, np.ones(n), n, n)
-
     @property
     def nnz(self):
         return self.rows.size
@@ -106,11 +100,6 @@ class StencilTable:
         """(n_rows,) int: how many entries each row has."""
         return np.bincount(self.rows, minlength=self.n_rows)
 
-    def to_dense(self):
-        """The table as a dense ``(n_rows, n_cols)`` matrix (small meshes only)."""
-        m = np.zeros((self.n_rows, self.n_cols))
-        np.add.at(m, (self.rows, self.cols), self.weights)
-        return m
 
 
 class StencilBuilder:

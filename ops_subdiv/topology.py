@@ -46,6 +46,24 @@ def group_sorted(keys):
     return order, np.flatnonzero(first), group
 
 
+def check_arrays(n_verts, corner_verts, face_offsets):
+    """Raise :class:`SubdivisionError` unless the arrays describe polygons at all."""
+    cv, fo = np.asarray(corner_verts), np.asarray(face_offsets)
+    if cv.ndim != 1 or fo.ndim != 1 or fo.size < 1:
+        raise SubdivisionError(
+            "corner_verts and face_offsets must be 1-D arrays "
+            f"(got shapes {cv.shape} and {fo.shape})")
+    if fo[0] != 0 or fo[-1] != cv.size or np.any(np.diff(fo) < 0):
+        raise SubdivisionError(
+            "face_offsets must rise from 0 to the number of corners "
+            f"({cv.size}); got {int(fo[0])} ... {int(fo[-1])}")
+    if cv.size and (cv.min() < 0 or cv.max() >= n_verts):
+        bad = (cv < 0) | (cv >= n_verts)
+        raise SubdivisionError(
+            f"{int(bad.sum())} corner(s) name a vertex outside 0..{n_verts - 1} "
+            f"(corners {first_indices(bad)})")
+
+
 class Topology:
     """Connectivity of a polygon mesh.
 
@@ -107,25 +125,12 @@ class Topology:
 
     # -- construction -----------------------------------------------------
     def _check_arrays(self):
-        cv, fo = self.corner_verts, self.face_offsets
-        if cv.ndim != 1 or fo.ndim != 1 or fo.size < 1:
-            raise SubdivisionError(
-                "corner_verts and face_offsets must be 1-D arrays "
-                f"(got shapes {cv.shape} and {fo.shape})")
-        if fo[0] != 0 or fo[-1] != cv.size:
-            raise SubdivisionError(
-                f"face_offsets must start at 0 and end at the number of corners "
-                f"({cv.size}); got {int(fo[0])} and {int(fo[-1])}")
-        small = np.diff(fo) < 3
+        check_arrays(self.n_verts, self.corner_verts, self.face_offsets)
+        small = np.diff(self.face_offsets) < 3
         if small.any():
             raise SubdivisionError(
                 f"{int(small.sum())} face(s) have fewer than 3 corners "
                 f"(faces {first_indices(small)})")
-        if cv.size and (cv.min() < 0 or cv.max() >= self.n_verts):
-            bad = (cv < 0) | (cv >= self.n_verts)
-            raise SubdivisionError(
-                f"{int(bad.sum())} corner(s) name a vertex outside 0..{self.n_verts - 1} "
-                f"(corners {first_indices(bad)})")
 
     def _build_corner_links(self):
         self.corner_face = np.repeat(np.arange(self.n_faces, dtype=INDEX), self.face_sizes)
@@ -263,10 +268,6 @@ class Topology:
     def n_edges(self):
         return self.edges.shape[0]
 
-    @property
-    def is_triangle_mesh(self):
-        return bool(np.all(self.face_sizes == 3))
-
     def edge_opposite_verts(self):
         """The vertex across each edge in each of its triangles.
 
@@ -302,20 +303,4 @@ class Topology:
         out = np.full(corners.shape, -1, dtype=INDEX)
         ok = corners >= 0
         out[ok] = self.corner_twin[self.corner_prev[corners[ok]]]
-        return out
-
-    def vertex_corner(self):
-        """One corner at every vertex (-1 for loose vertices), preferring
-        corners whose incoming edge lies on the boundary so that rotation
-        from them sweeps the whole fan.
-
-        Returns
-        -------
-        (V,) int
-        """
-        out = np.full(self.n_verts, -1, dtype=INDEX)
-        out[self.corner_verts] = np.arange(self.n_corners, dtype=INDEX)
-        incoming_boundary = self.corner_twin[self.corner_prev] < 0
-        c = np.flatnonzero(incoming_boundary)
-        out[self.corner_verts[c]] = c
         return out
