@@ -418,7 +418,7 @@ def count_loose_edges(mesh):
     return int(np.count_nonzero(~used))
 
 
-def build_output(mesh_input, result, store_blend_weights):
+def build_output(mesh_input, result, store_blend_weights, uv_smooth="NONE"):
     """Turn an engine result into the arrays written to the mesh.
 
     Parameters
@@ -427,6 +427,8 @@ def build_output(mesh_input, result, store_blend_weights):
         What the engine got (material per engine face, UVs per engine corner).
     result : ops_subdiv result
     store_blend_weights : bool
+    uv_smooth : {'NONE', 'PRESERVE_BOUNDARIES'}
+        How UV maps are interpolated (Blender's modifier setting of that name).
 
     Returns
     -------
@@ -434,15 +436,13 @@ def build_output(mesh_input, result, store_blend_weights):
     """
     material = mesh_input.material_index
     uv_maps = mesh_input.uv_maps
-    uv_out = []
-    if uv_maps:
-        stacked = np.concatenate([uv.values for uv in uv_maps], axis=1)
-        interpolated = np.asarray(result.interpolate_corners(stacked), dtype=np.float32)
-        uv_out = [
-            UVMap(uv.name, np.ascontiguousarray(interpolated[:, 2 * i:2 * i + 2]),
-                  uv.active, uv.active_render)
-            for i, uv in enumerate(uv_maps)
-        ]
+    # each map has its own seams, so each is smoothed on its own
+    uv_out = [
+        UVMap(uv.name, np.ascontiguousarray(
+            result.interpolate_corners(uv.values, uv_smooth), dtype=np.float32),
+            uv.active, uv.active_render)
+        for uv in uv_maps
+    ]
     rule = "LINEAR" if result.settings.geometry == "FLAT" else "SUBDIVISION"
     carried = [attributes.carry(a, result, mesh_input.corner_source, mesh_input.face_source,
                                 rule) for a in mesh_input.attributes]

@@ -323,7 +323,8 @@ def compute_job(job, settings, props, messages):
     dropped = mesh_io.dropped_data(mesh)
     if dropped:
         messages.append(('WARNING', dropped_data_message(obj.name, dropped)))
-    job.output = mesh_io.build_output(mesh_input, result, props.store_blend_weights)
+    job.output = mesh_io.build_output(mesh_input, result, props.store_blend_weights,
+                                      props.uv_smooth)
     job.faces_in = mesh_input.n_faces
     job.faces_out = job.output.loop_starts.size
     job.blend_weights = result.blend_weights

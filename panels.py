@@ -24,6 +24,9 @@ def draw_settings(layout, props):
     row = col.row()
     row.active = props.scheme == 'CATMULL_CLARK'
     row.prop(props, "boundary_smooth")
+    row = col.row()
+    row.active = props.scheme == 'CATMULL_CLARK'
+    row.prop(props, "uv_smooth")
 
     col = layout.column(heading="Normals")
     col.prop(props, "normal_level")

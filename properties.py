@@ -81,6 +81,13 @@ BOUNDARY_SMOOTH_ITEMS = (
      "Smooth boundaries, but corners are kept sharp"),
 )
 
+UV_SMOOTH_ITEMS = (
+    ('PRESERVE_BOUNDARIES', "Keep Boundaries",
+     "UVs are smoothed like the surface inside each UV island, boundaries and seams stay "
+     "straight (Catmull-Clark; Blender's default)"),
+    ('NONE', "None", "UVs are interpolated linearly inside each coarse face"),
+)
+
 GEOMETRY_ITEMS = (
     ('SMOOTH', "Smooth", "Subdivide the positions with the scheme"),
     ('FLAT', "Flat",
@@ -210,6 +217,13 @@ class SettingsMixin:
         description="Controls how open boundaries are smoothed (Catmull-Clark only)",
         items=BOUNDARY_SMOOTH_ITEMS,
         default='ALL',
+        options=_OPTIONS,
+    )
+    uv_smooth: EnumProperty(
+        name="UV Smooth",
+        description="How UV maps follow the subdivision (the modifier's setting of that name)",
+        items=UV_SMOOTH_ITEMS,
+        default='PRESERVE_BOUNDARIES',
         options=_OPTIONS,
     )
     geometry: EnumProperty(

@@ -21,6 +21,7 @@ import numpy as np
 
 from . import butterfly, catmull_clark, loop
 from .cleanup import clean
+from .facevarying import UV_SMOOTH, smooth_corners
 from .errors import SubdivisionError, first_indices
 from .normals import (linear_average, normalize, opposed_rows, spherical_average,
                       vertex_normals_checked)
@@ -84,19 +85,28 @@ class SubdivisionResult:
     def n_faces(self):
         return self.face_offsets.size - 1
 
-    def interpolate_corners(self, values):
+    def interpolate_corners(self, values, uv_smooth="NONE"):
         """Carry per-corner (face-varying) data, e.g. a UV map, to the refined corners.
-
-        Linear interpolation inside each coarse face.
 
         Parameters
         ----------
         values : (C_in,) or (C_in, k) array, one row per input corner
+        uv_smooth : {'NONE', 'PRESERVE_BOUNDARIES'}
+            ``'NONE'``: linear inside each coarse face.  ``'PRESERVE_BOUNDARIES'``
+            (Catmull-Clark only; Blender's default for UV maps): Catmull-Clark
+            masks inside each UV island, linear along seams and boundaries
+            (:mod:`.facevarying`).  The triangle schemes always interpolate
+            linearly.
 
         Returns
         -------
         (C,) or (C, k) float64
         """
+        if uv_smooth not in UV_SMOOTH:
+            raise SubdivisionError(
+                f"uv_smooth must be one of {', '.join(UV_SMOOTH)}; got {uv_smooth!r}")
+        if uv_smooth == "PRESERVE_BOUNDARIES" and self.settings.scheme == "CATMULL_CLARK":
+            return smooth_corners(self.plan, values)
         values = self.plan.per_corner(values)
         for level in self.levels:
             values = level.carry_corners(values)

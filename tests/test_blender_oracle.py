@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 from mathutils.kdtree import KDTree
 
-from meshes import read_obj
-from objfile import faces_of
+import os
+
+from meshes import DATA, read_obj
+from objfile import faces_of, read_obj_uv
 from subdivision_shading.ops_subdiv import subdivide
 
 
@@ -95,3 +97,59 @@ def test_boundary_smooth_settings_give_different_corners(clean_scene):
     a = subdivide(p, cv, fo, levels=1, boundary_smooth="ALL").positions
     b = subdivide(p, cv, fo, levels=1, boundary_smooth="PRESERVE_CORNERS").positions
     assert np.abs(a - b).max() > 1e-3
+
+
+def kd_match(ours, theirs):
+    """For each row of ``ours``, the index of the nearest row of ``theirs``."""
+    tree = KDTree(theirs.shape[0])
+    for i, co in enumerate(theirs):
+        tree.insert(co, i)
+    tree.balance()
+    return np.array([tree.find(co)[1] for co in ours])
+
+
+def uv_object(name):
+    p, cv, fo, uv = read_obj_uv(os.path.join(DATA, name))
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata(p.tolist(), [], faces_of(cv, fo))
+    mesh.uv_layers.new(name="UV")
+    mesh.attributes["UV"].data.foreach_set("vector", uv.astype(np.float32).ravel())
+    obj = bpy.data.objects.new(name, mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj, p, cv, fo, uv
+
+
+@pytest.mark.parametrize("uv_smooth", ["PRESERVE_BOUNDARIES", "NONE"])
+@pytest.mark.parametrize("levels", [1, 2, 3])
+@pytest.mark.parametrize("name", ["catmark_fvar_bound1.obj", "spot_control_mesh.obj"])
+def test_catmull_clark_uvs_match_blenders_subsurf(clean_scene, name, levels, uv_smooth):
+    obj, p, cv, fo, uv = uv_object(name)
+    ours = subdivide(p, cv, fo, levels=levels)
+    our_uv = ours.interpolate_corners(uv, uv_smooth)
+    mod = obj.modifiers.new("oracle", "SUBSURF")
+    mod.levels, mod.use_limit_surface, mod.use_creases = levels, False, False
+    mod.uv_smooth = uv_smooth
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    mesh = evaluated.to_mesh()
+    bp, bcv, bfo = mesh_arrays(mesh)
+    buv = np.empty(len(mesh.loops) * 2, np.float32)
+    mesh.attributes["UV"].data.foreach_get("vector", buv)
+    buv = buv.reshape(-1, 2)
+    evaluated.to_mesh_clear()
+    vmap = kd_match(ours.positions, bp)
+    centre = lambda pos, c, f: np.add.reduceat(pos[c], f[:-1], axis=0) / np.diff(f)[:, None]  # noqa
+    fmap = kd_match(centre(ours.positions, ours.corner_verts, ours.face_offsets),
+                    centre(bp, bcv, bfo))
+    worst = 0.0
+    for f in range(ours.n_faces):
+        theirs = {int(bcv[k]): buv[k] for k in range(bfo[fmap[f]], bfo[fmap[f] + 1])}
+        for c in range(ours.face_offsets[f], ours.face_offsets[f + 1]):
+            worst = max(worst, np.abs(theirs[int(vmap[ours.corner_verts[c]])] - our_uv[c]).max())
+    assert worst < 1e-5
+
+
+def test_uv_smooth_modes_differ_inside_uv_islands(clean_scene):
+    _, p, cv, fo, uv = uv_object("spot_control_mesh.obj")
+    r = subdivide(p, cv, fo, levels=2)
+    gap = np.abs(r.interpolate_corners(uv, "PRESERVE_BOUNDARIES") - r.interpolate_corners(uv))
+    assert gap.max() > 1e-3

@@ -123,7 +123,7 @@ SETTING_NAMES = (
     "scheme", "levels", "normal_level", "normal_weighting", "averaging",
     "spherical_tolerance", "spherical_iterations", "blend_source",
     "blend_attribute", "blend_interpolation", "blend_factor",
-    "boundary_smooth", "geometry", "store_blend_weights", "visualize",
+    "boundary_smooth", "uv_smooth", "geometry", "store_blend_weights", "visualize",
 )
 
 

@@ -1,0 +1,152 @@
+"""Face-varying data (UV maps) with Catmull-Clark smoothing inside UV islands.
+
+A UV map is stored per face corner.  Corners at the same vertex with equal
+values form one *face-varying vertex*; where the values differ across an
+edge, that edge is a *seam*.  Blender's Subdivision Surface modifier offers
+several rules for UVs (``uv_smooth``); two are implemented here, with the
+modifier's names:
+
+* ``'NONE'``: linear interpolation inside every coarse face (the corner
+  stencils of :mod:`.refinement`);
+* ``'PRESERVE_BOUNDARIES'`` (Blender's default; OpenSubdiv's "linear
+  boundaries"): Catmull-Clark masks inside each UV island, linear along its
+  boundaries.  In the islands' interior, face points are centroids, edge
+  points take 1/4 of both ends and of both face points, and vertex points
+  take ``(n - 2)/n`` of themselves plus ``1/n^2`` of every neighbour and
+  face point.  On seams and mesh boundaries, edge points are midpoints (one
+  per side of a seam) and vertices keep their value.
+
+Every level derives the child's face-varying vertices from the parent's, the
+way :mod:`.refinement` derives the connectivity.
+"""
+
+import numpy as np
+
+from .topology import INDEX
+
+UV_SMOOTH = ("NONE", "PRESERVE_BOUNDARIES")
+
+
+def fvar_ids(corner_verts, values):
+    """Number the face-varying vertices: corners at one vertex with equal values.
+
+    Parameters
+    ----------
+    corner_verts : (C,) int
+    values : (C, k) float
+
+    Returns
+    -------
+    ids : (C,) int
+    per_id : (n,) int
+        One corner of every face-varying vertex.
+    """
+    rows = np.concatenate([corner_verts[:, None].astype(np.float64), values], axis=1)
+    _, first, ids = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    return ids.ravel().astype(INDEX), first
+
+
+def smooth_level(topo, ids, values):
+    """One Catmull-Clark level of face-varying values with linear boundaries.
+
+    Parameters
+    ----------
+    topo : Topology
+        The parent mesh (any polygons).
+    ids : (C,) int
+        Face-varying vertex of every parent corner.
+    values : (n, k) float
+        Value of every face-varying vertex.
+
+    Returns
+    -------
+    child_ids : (4 C,) int
+        Face-varying vertex of every child corner (quad split numbering).
+    child_values : (n', k) float
+    """
+    c = np.arange(topo.n_corners, dtype=INDEX)
+    nxt, prv, face = topo.corner_next, topo.corner_prev, topo.corner_face
+    twin = topo.corner_twin
+    val = values[ids]                                  # per corner
+    size = topo.face_sizes[:, None].astype(np.float64)
+    centroid = np.add.reduceat(val, topo.face_offsets[:-1], axis=0) / size
+
+    # a half-edge is smooth when it has a twin carrying the same values at both ends
+    has = twin >= 0
+    smooth = np.zeros(topo.n_corners, dtype=bool)
+    t = twin[has]
+    smooth[has] = (ids[has] == ids[nxt[t]]) & (ids[nxt[has]] == ids[t])
+    # a vertex touched by a seam or a boundary keeps its value
+    rough_vert = np.zeros(topo.n_verts, dtype=bool)
+    rough_vert[topo.corner_verts[~smooth]] = True
+    rough_vert[topo.corner_verts[nxt[~smooth]]] = True
+
+    # vertex points (one per parent face-varying vertex)
+    n_ids = values.shape[0]
+    vert_val = values.copy()
+    inner = ~rough_vert[topo.corner_verts]
+    n = topo.valence[topo.corner_verts].astype(np.float64)
+    share = (val[nxt] + centroid[face]) / (n * n)[:, None]
+    sums = np.zeros_like(values)
+    for k in range(values.shape[1]):
+        sums[:, k] = np.bincount(ids[inner], weights=share[inner, k], minlength=n_ids)
+    inner_ids = np.unique(ids[inner])
+    nv = topo.valence[topo.corner_verts[_first_corner(ids, n_ids)[inner_ids]]].astype(np.float64)
+    vert_val[inner_ids] = ((nv - 2) / nv)[:, None] * values[inner_ids] + sums[inner_ids]
+
+    # edge points: one slot per half-edge; a smooth edge's two sides share one
+    mid = 0.5 * (val + val[nxt])
+    edge_val = mid.copy()
+    s = np.flatnonzero(smooth)
+    edge_val[s] = 0.5 * mid[s] + 0.25 * (centroid[face[s]] + centroid[face[twin[s]]])
+    slot = c.copy()
+    ec = topo.edge_corners[topo.corner_edge[s]]
+    slot[s] = ec[:, 0]                                  # both sides use the edge's first half
+
+    # child corners: (vertex, edge of c, face, edge of prev c), as in refinement.quad_split
+    child = np.empty((topo.n_corners, 4), dtype=INDEX)
+    child[:, 0] = ids
+    child[:, 1] = n_ids + slot
+    child[:, 2] = n_ids + topo.n_corners + face
+    child[:, 3] = n_ids + slot[prv]
+    all_values = np.concatenate([vert_val, edge_val, centroid])
+    used, child_ids = np.unique(child.ravel(), return_inverse=True)
+    return child_ids.ravel().astype(INDEX), all_values[used]
+
+
+def _first_corner(ids, n):
+    """One corner of every face-varying vertex."""
+    out = np.zeros(n, dtype=INDEX)
+    out[ids] = np.arange(ids.size, dtype=INDEX)
+    return out
+
+
+def smooth_corners(plan, corner_values):
+    """Carry per-corner values through every level of a Catmull-Clark plan with
+    ``'PRESERVE_BOUNDARIES'``.
+
+    Parameters
+    ----------
+    plan : Plan
+    corner_values : (C_in, k) float
+        Per input corner.
+
+    Returns
+    -------
+    (C, k) float64, per corner of the finest level
+    """
+    v = np.asarray(plan.per_corner(np.asarray(corner_values, dtype=np.float64)))
+    squeeze = v.ndim == 1
+    if squeeze:
+        v = v[:, None]
+    topo = plan.base
+    ids, first = fvar_ids(topo.corner_verts, v)
+    values = v[first]
+    for level in plan.levels:
+        ids, values = smooth_level(topo, ids, values)
+        topo = level.topology
+    out = values[ids]
+    return out[:, 0] if squeeze else out
+
+
+__all__ = ["UV_SMOOTH", "fvar_ids", "smooth_level", "smooth_corners"]
