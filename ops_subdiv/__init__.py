@@ -12,11 +12,12 @@ Entry point::
                        scheme="LOOP", levels=3, normal_level=1)
     result.positions, result.corner_verts, result.face_offsets, result.normals
 
-Modules: :mod:`.topology` (connectivity from flat arrays), :mod:`.stencils`
-(the sparse linear maps), :mod:`.refinement` (child connectivity),
-:mod:`.loop`, :mod:`.butterfly`, :mod:`.catmull_clark` (the masks),
-:mod:`.normals` (surface normals, spherical averages), :mod:`.pipeline`
-(level by level).
+Modules: :mod:`.cleanup` (any polygon soup made manifold, with warnings),
+:mod:`.topology` (connectivity from flat arrays), :mod:`.stencils` (the
+sparse linear maps), :mod:`.refinement` (child connectivity), :mod:`.loop`,
+:mod:`.butterfly`, :mod:`.catmull_clark` (the masks), :mod:`.facevarying`
+(UV maps smoothed inside their islands), :mod:`.normals` (surface normals,
+spherical averages), :mod:`.pipeline` (plans, level by level).
 """
 
 from .errors import SubdivisionError

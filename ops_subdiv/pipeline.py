@@ -2,8 +2,11 @@
 
 The pipeline:
 
+0. Make the input manifold where it is not (:mod:`.cleanup`), noting each
+   change in the result's warnings.
 1. Build each level's stencil table from the topology (:mod:`.loop`,
-   :mod:`.butterfly`, :mod:`.catmull_clark`).
+   :mod:`.butterfly`, :mod:`.catmull_clark`), once per topology: a
+   :class:`Plan`.
 2. Push positions through the scheme's tables (or, with ``geometry='FLAT'``,
    through the linear tables of the same connectivity: paper Fig. 8).
 3. At level ``normal_level`` compute base normals from that level's mesh
