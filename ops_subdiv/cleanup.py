@@ -134,8 +134,11 @@ def _drop_duplicates(cv, fo, warnings, face_names):
     return _drop_faces(cv, fo, dup)
 
 
-def _fans(n_verts, cv, fo):
+def _fans(n_verts, cv, fo, cut=None):
     """Label every corner with its fan; count the edge problems that cut fans.
+
+    ``cut`` (C,) bool, optional, marks half-edges (by their first corner) that
+    separate fans even where the edge is proper (sharp edges).
 
     Returns
     -------
@@ -157,6 +160,10 @@ def _fans(n_verts, cv, fo):
     twin = np.full(cv.size, -1, dtype=INDEX)
     twin[first[opposite]] = second[opposite]
     twin[second[opposite]] = first[opposite]
+    if cut is not None:
+        joined = twin >= 0
+        blocked = joined & (cut | cut[np.where(joined, twin, 0)])
+        twin[blocked] = -1
     # corner c (at v) and the corner at v after its twin half-edge share an edge
     c = np.flatnonzero(twin >= 0)
     d = nxt[twin[c]]
@@ -171,31 +178,74 @@ def _fans(n_verts, cv, fo):
     return label, int(np.count_nonzero(count > 2)), int(np.count_nonzero(two & ~opposite))
 
 
-def _split_fans(n_verts, cv, fo, warnings):
-    label, bad_edges, flipped = _fans(n_verts, cv, fo)
+def _copy_per_fan(n_verts, cv, label):
+    """One vertex per fan: the first fan of a vertex keeps it, the others get copies.
+
+    Returns
+    -------
+    new_cv : (C,) int
+    origin : (V',) int or None
+        The original vertex of every vertex (None when nothing was copied).
+    split : (k,) int
+        The vertices that were copied.
+    """
     order, starts, group = group_sorted(cv * max(cv.size, 1) + label)
     group_vert = cv[order[starts]]
-    # the first fan of every vertex keeps the vertex; the others get copies
     first_of_vert = np.ones(starts.size, dtype=bool)
     first_of_vert[1:] = group_vert[1:] != group_vert[:-1]
     extra = np.flatnonzero(~first_of_vert)
     if extra.size == 0:
-        return cv, None
+        return cv, None, extra
     new_id = group_vert.copy()
     new_id[extra] = n_verts + np.arange(extra.size, dtype=INDEX)
+    origin = np.concatenate([np.arange(n_verts, dtype=INDEX), group_vert[extra]])
+    return new_id[group], origin, np.unique(group_vert[extra])
+
+
+def split_along(n_verts, corner_verts, face_offsets, cut):
+    """Copy vertices so that the marked half-edges become boundaries.
+
+    Used for sharp edges: the normal field is refined on the mesh cut along
+    them, so each side keeps its own normals.
+
+    Parameters
+    ----------
+    n_verts : int
+    corner_verts : (C,) int
+        A manifold mesh (see :func:`clean`).
+    face_offsets : (F + 1,) int
+    cut : (C,) bool
+        Half-edges (by their first corner) to cut along; an edge is cut if
+        either of its half-edges is marked.
+
+    Returns
+    -------
+    corner_verts : (C,) int
+    vertex_origin : (V',) int or None
+    """
+    cv = np.asarray(corner_verts, dtype=INDEX)
+    fo = np.asarray(face_offsets, dtype=INDEX)
+    label = _fans(n_verts, cv, fo, np.asarray(cut, dtype=bool))[0]
+    new_cv, origin, _ = _copy_per_fan(n_verts, cv, label)
+    return new_cv, origin
+
+
+def _split_fans(n_verts, cv, fo, warnings):
+    label, bad_edges, flipped = _fans(n_verts, cv, fo)
+    new_cv, origin, split = _copy_per_fan(n_verts, cv, label)
+    if origin is None:
+        return cv, None
     parts = []
     if bad_edges:
         parts.append(f"{bad_edges} edge(s) shared by more than two faces")
     if flipped:
         parts.append(f"{flipped} edge(s) between faces of opposite winding "
                      "(recalculate normals to join them)")
-    split = np.unique(group_vert[extra])
     causes = f" at {'; '.join(parts)}" if parts else ""
     warnings.append(f"non-manifold mesh cut into manifold pieces{causes}: {split.size} "
                     f"vertex(es) where separate fans of faces meet were split "
                     f"(vertices {first_indices(split)})")
-    origin = np.concatenate([np.arange(n_verts, dtype=INDEX), group_vert[extra]])
-    return new_id[group], origin
+    return new_cv, origin
 
 
 def clean(n_verts, corner_verts, face_offsets):

@@ -29,6 +29,7 @@ from .errors import SubdivisionError, first_indices
 from .normals import (linear_average, normalize, opposed_rows, spherical_average,
                       vertex_normals_checked)
 from .settings import REGULAR_VALENCE, Settings
+from .sharp import SharpPlan, sharp_half_edges
 from .topology import INDEX, Topology
 
 
@@ -66,6 +67,14 @@ class SubdivisionResult:
     warnings : list of str
         What was adapted to subdivide this mesh (see :mod:`.cleanup`), and
         normals that needed a fallback; empty for a clean mesh.
+    corner_normals : (C, 3) float64
+        The shading normal of every corner.  Without sharp edges it is the
+        corner's vertex normal; with them, each side of a sharp edge has its
+        own (and :attr:`normals` is their per-vertex mean).  With sharp
+        edges, ``subdivided_normals`` and ``surface_normals`` are given per
+        fan of the cut mesh (see :mod:`.sharp`).
+    sharp_edges : (E,) bool or None
+        Which edges of the result are sharp (the children of sharp edges).
     """
 
     positions: np.ndarray
@@ -83,6 +92,8 @@ class SubdivisionResult:
     spherical_iterations: int = 0
     plan: "Plan" = field(default=None, repr=False)
     warnings: list = field(default_factory=list)
+    corner_normals: np.ndarray = None
+    sharp_edges: np.ndarray = None
 
     @property
     def n_faces(self):
@@ -131,15 +142,34 @@ class SubdivisionResult:
         warnings = list(self.warnings)
         if surface_normals is None:
             weighting = self.settings.normal_weighting
+            topo, where = self.plan.normal_space(len(self.plan.levels))
             surface, undefined = vertex_normals_checked(
-                self.plan.final, self.positions, "ANGLE" if weighting == "CUSTOM" else weighting)
+                topo, self.positions[where], "ANGLE" if weighting == "CUSTOM" else weighting)
             if undefined and _undefined_warning(undefined) not in warnings:
                 warnings.append(_undefined_warning(undefined))
         else:
             surface = normalize(surface_normals)
-        return replace(self, surface_normals=surface, warnings=warnings,
-                       normals=blend(surface, self.subdivided_normals, self.blend_weights,
-                                     self.settings.blend_factor))
+        return self._blended(surface_normals=surface, warnings=warnings)
+
+    def _blended(self, **changes):
+        """The result with ``changes`` and its final normals blended anew (§4.2).
+
+        With sharp edges the subdivided and surface normals live on the cut
+        mesh (one per fan), so the blend weights are looked up there and the
+        final normals come out per corner.
+        """
+        r = replace(self, **changes)
+        topo, where = r.plan.normal_space(len(r.plan.levels))
+        cut = blend(r.surface_normals, r.subdivided_normals, r.blend_weights[where],
+                    r.settings.blend_factor)
+        corner = cut[topo.corner_verts]
+        if r.plan.sharp is None:
+            return replace(r, normals=cut, corner_normals=corner)
+        summed = np.zeros((r.positions.shape[0], 3))
+        for k in range(3):
+            summed[:, k] = np.bincount(r.corner_verts, weights=corner[:, k],
+                                       minlength=r.positions.shape[0])
+        return replace(r, normals=normalize(summed), corner_normals=corner)
 
     def reblend(self, blend_factor=None, blend_source=None, blend_weights=None,
                 blend_interpolation=None):
@@ -157,9 +187,7 @@ class SubdivisionResult:
                    if v is not None}
         settings = replace(self.settings, **changes)
         b = carry_blend_weights(self.plan, settings, blend_weights)
-        return replace(self, settings=settings, blend_weights=b,
-                       normals=blend(self.surface_normals, self.subdivided_normals, b,
-                                     settings.blend_factor))
+        return self._blended(settings=settings, blend_weights=b)
 
     def interpolate_vertices(self, values, rule="LINEAR"):
         """Carry per-vertex data to the refined vertices.
@@ -259,8 +287,10 @@ class Plan:
         If the scheme cannot subdivide this mesh.
     """
 
-    def __init__(self, n_verts, corner_verts, face_offsets, settings):
+    def __init__(self, n_verts, corner_verts, face_offsets, settings, sharp_edges=None):
         self.key = plan_key(settings)
+        self.input_sharp = (None if sharp_edges is None
+                            else np.array(sharp_edges, dtype=INDEX).reshape(-1, 2))
         self.n_input_verts = int(n_verts)
         self.input_corner_verts = np.array(corner_verts, dtype=INDEX)
         self.input_face_offsets = np.array(face_offsets, dtype=INDEX)
@@ -277,6 +307,24 @@ class Plan:
             origin = origin[level.face_parent]
             topo = level.topology
         self.face_origin = origin
+        self.sharp = None
+        if self.input_sharp is not None and self.input_sharp.size:
+            cut = sharp_half_edges(self.base, c.vertex_origin, self.input_sharp)
+            if cut.any():
+                self.sharp = SharpPlan(self, cut, lambda t: refine(t, settings))
+
+    def normal_space(self, depth):
+        """Where the normals of level ``depth`` live: the topology, and for each of
+        its vertices the vertex of the whole mesh (cut along sharp edges, or not)."""
+        if self.sharp is None:
+            topo = self.topology(depth)
+            return topo, np.arange(topo.n_verts, dtype=INDEX)
+        return self.sharp.topology(depth), self.sharp.to_plain[depth]
+
+    def normal_stencil(self, depth):
+        """The table that carries normals from level ``depth`` to ``depth + 1``."""
+        levels = self.levels if self.sharp is None else self.sharp.levels
+        return levels[depth].stencil
 
     @property
     def final(self):
@@ -287,10 +335,16 @@ class Plan:
         """Topology of level ``depth`` (0 = the input mesh)."""
         return self.base if depth == 0 else self.levels[depth - 1].topology
 
-    def fits(self, settings, corner_verts=None, face_offsets=None):
-        """Whether this plan serves ``settings`` (and, if given, these faces)."""
+    def fits(self, settings, corner_verts=None, face_offsets=None, sharp_edges=None):
+        """Whether this plan serves ``settings`` (and, if given, these faces and
+        sharp edges)."""
         if self.key != plan_key(settings):
             return False
+        if corner_verts is not None:
+            theirs = None if sharp_edges is None else np.asarray(sharp_edges).reshape(-1, 2)
+            if (self.input_sharp is None) != (theirs is None) or (
+                    theirs is not None and not np.array_equal(self.input_sharp, theirs)):
+                return False
         return corner_verts is None or (
             np.array_equal(self.input_corner_verts, corner_verts)
             and np.array_equal(self.input_face_offsets, face_offsets))
@@ -403,13 +457,15 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
         if settings.normal_weighting == "CUSTOM":
             normals = normalize(plan.per_vertex(
                 _per_vertex(base_normals, plan.n_input_verts, "base_normals", 3)))
+            normals = normals[plan.normal_space(0)[1]]
     surface_weighting = ("ANGLE" if settings.normal_weighting == "CUSTOM"
                          else settings.normal_weighting)
     iterations = n_opposed = n_cancelled = undefined = 0
     for depth in range(settings.levels + 1):
         if depth == settings.normal_level and settings.normal_weighting != "CUSTOM":
             with clock("normals"):
-                normals, undefined = vertex_normals_checked(plan.topology(depth), p,
+                topo_n, where = plan.normal_space(depth)
+                normals, undefined = vertex_normals_checked(topo_n, p[where],
                                                             settings.normal_weighting)
         if depth == settings.levels:
             break
@@ -419,14 +475,15 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
         if depth >= settings.normal_level:
             with clock("normals"):
                 coarse = normals
-                normals, cancelled = linear_average(level.stencil, coarse, count_fallbacks=True)
+                table = plan.normal_stencil(depth)
+                normals, cancelled = linear_average(table, coarse, count_fallbacks=True)
                 n_cancelled += cancelled
                 if settings.averaging == "SPHERICAL":
                     # the spherical average needs the mask's normals in a common
                     # hemisphere (§4.1): rows without one keep the linear average
-                    opposed = opposed_rows(level.stencil, coarse, normals)
+                    opposed = opposed_rows(table, coarse, normals)
                     n_opposed += int(opposed.sum())
-                    spherical, it = spherical_average(level.stencil, coarse,
+                    spherical, it = spherical_average(table, coarse,
                                                       settings.spherical_tolerance,
                                                       settings.spherical_iterations)
                     normals[~opposed] = spherical[~opposed]
@@ -440,7 +497,8 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
         subdivided_normals=normals, surface_normals=None, blend_weights=b,
         face_origin=plan.face_origin, levels=plan.levels, settings=settings,
         spherical_iterations=iterations, plan=plan,
-        warnings=plan.cleaned.warnings + _normal_warnings(n_opposed, n_cancelled, undefined))
+        warnings=plan.cleaned.warnings + _normal_warnings(n_opposed, n_cancelled, undefined),
+        sharp_edges=None if plan.sharp is None else plan.sharp.sharp_edges)
     if defer_surface:
         return result
     with clock("surface"):
@@ -470,8 +528,8 @@ def _normal_warnings(n_opposed, n_cancelled, undefined):
 
 
 def subdivide(positions, corner_verts, face_offsets, settings=None, *,
-              base_normals=None, blend_weights=None, plan=None, timings=None,
-              defer_surface=False, **overrides):
+              base_normals=None, blend_weights=None, sharp_edges=None, plan=None,
+              timings=None, defer_surface=False, **overrides):
     """Subdivide a polygon mesh and its normals (subdivision shading).
 
     Parameters
@@ -491,10 +549,14 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
     blend_weights : (V,) float, optional
         Per-vertex blend weights, used with ``blend_source='ATTRIBUTE'``;
         clamped to [0, 1].
+    sharp_edges : (S, 2) int, optional
+        Vertex pairs of edges to keep sharp: the normal field is refined on
+        the mesh cut along them (:mod:`.sharp`), and the result's
+        ``corner_normals`` differ on their two sides.
     plan : Plan, optional
         A plan built earlier (e.g. ``previous_result.plan``); it is used when
-        it was built for the same faces, scheme, levels and boundary rule,
-        which skips rebuilding the stencil tables.
+        it was built for the same faces, sharp edges, scheme, levels and
+        boundary rule, which skips rebuilding the stencil tables.
     timings : dict, optional
         Filled with seconds per phase (``'plan'`` plus those of :func:`evaluate`).
     defer_surface : bool
@@ -515,9 +577,9 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
     elif overrides:
         settings = replace(settings, **overrides)
     p = _as_positions(positions)
-    if plan is None or not plan.fits(settings, corner_verts, face_offsets):
+    if plan is None or not plan.fits(settings, corner_verts, face_offsets, sharp_edges):
         start = time.perf_counter()
-        plan = Plan(p.shape[0], corner_verts, face_offsets, settings)
+        plan = Plan(p.shape[0], corner_verts, face_offsets, settings, sharp_edges)
         if timings is not None:
             timings["plan"] = timings.get("plan", 0.0) + time.perf_counter() - start
     return evaluate(plan, p, settings, base_normals=base_normals,

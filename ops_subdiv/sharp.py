@@ -1,0 +1,99 @@
+"""Sharp edges: a piecewise smooth normal field.
+
+The positions are refined on the whole mesh, but the *normals* are refined on
+the mesh cut along the sharp edges: every vertex gets one copy per fan of
+faces between sharp edges, each copy gets its own base normal from its own
+faces, and the scheme's boundary rules run along the cuts.  Each side of a
+sharp edge so keeps its own, subdivided normals, while the smooth parts get
+subdivision shading (the idea of Zhou, Boonstra & Kosinka 2023, *Subdivision
+Shading for Catmull-Clark and Loop Subdivision Surfaces with Semi-Sharp
+Creases*, for sharp edges).  The children of sharp edges stay sharp.
+
+Both refinements number their corners the same way, so a corner of the cut
+mesh is a corner of the whole mesh at every level; :class:`SharpPlan` keeps,
+per level, which vertex of the whole mesh each cut vertex sits on.
+"""
+
+import numpy as np
+
+from .cleanup import split_along
+from .topology import INDEX, Topology
+
+
+def sharp_half_edges(base, vertex_origin, sharp_edges):
+    """Mark the half-edges of ``base`` that lie on input sharp edges.
+
+    Parameters
+    ----------
+    base : Topology
+        The cleaned base mesh.
+    vertex_origin : (V,) int or None
+        Input vertex of every base vertex.
+    sharp_edges : (S, 2) int
+        Vertex pairs of the input mesh.
+
+    Returns
+    -------
+    (C,) bool
+    """
+    sharp = np.asarray(sharp_edges, dtype=INDEX).reshape(-1, 2)
+    origin = np.arange(base.n_verts, dtype=INDEX) if vertex_origin is None else vertex_origin
+    n = int(max(origin.max(initial=0), sharp.max(initial=0))) + 1
+    a = origin[base.corner_verts]
+    b = origin[base.corner_verts[base.corner_next]]
+    keys = np.minimum(a, b) * n + np.maximum(a, b)
+    wanted = np.minimum(sharp[:, 0], sharp[:, 1]) * n + np.maximum(sharp[:, 0], sharp[:, 1])
+    return np.isin(keys, wanted)
+
+
+class SharpPlan:
+    """The normal field's own levels, refined on the mesh cut along sharp edges.
+
+    Parameters
+    ----------
+    plan : Plan
+        The plan of the whole mesh (its levels are already built).
+    cut : (C,) bool
+        Sharp half-edges of ``plan.base``.
+    refine : callable
+        ``refine(topology) -> Refinement``, the scheme's.
+
+    Attributes
+    ----------
+    levels : list of Refinement
+        The cut mesh's levels.
+    to_plain : list of (V_cut,) int
+        Per level (0 = base), the whole mesh's vertex under each cut vertex.
+    sharp_edges : (E,) bool
+        Sharp edges of the whole mesh's finest level.
+    """
+
+    def __init__(self, plan, cut, refine):
+        base = plan.base
+        cv, origin = split_along(base.n_verts, base.corner_verts, base.face_offsets, cut)
+        if origin is None:
+            origin = np.arange(base.n_verts, dtype=INDEX)
+        self.base = Topology(origin.size, cv, base.face_offsets)
+        self.levels, self.to_plain = [], [origin]
+        topo = self.base
+        for whole in plan.levels:
+            level = refine(topo)
+            self.levels.append(level)
+            topo = level.topology
+            m = np.empty(topo.n_verts, dtype=INDEX)
+            m[: self.to_plain[-1].size] = self.to_plain[-1]  # old vertices keep their place
+            m[topo.corner_verts] = whole.topology.corner_verts
+            self.to_plain.append(m)
+        sharp = np.zeros(base.n_edges, dtype=bool)
+        sharp[base.corner_edge[cut]] = True
+        for whole in plan.levels:
+            n_inner = whole.topology.n_edges - 2 * sharp.size
+            sharp = np.concatenate([np.repeat(sharp, 2), np.zeros(n_inner, dtype=bool)])
+        self.sharp_edges = sharp
+
+    @property
+    def final(self):
+        return self.levels[-1].topology if self.levels else self.base
+
+    def topology(self, depth):
+        return self.base if depth == 0 else self.levels[depth - 1].topology
