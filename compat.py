@@ -64,13 +64,14 @@ def _remove_custom_normal_attribute(mesh):
         mesh.attributes.remove(attribute)
 
 
-def _set_custom_normal_attribute(mesh, normals):
-    """Store exact per-vertex custom normals as an attribute (Blender 4.5+).
+def _set_custom_normal_attribute(mesh, normals, domain='POINT'):
+    """Store exact custom normals as an attribute (Blender 4.5+).
 
     Parameters
     ----------
     mesh : bpy.types.Mesh
-    normals : (V, 3) float32 C-contiguous array
+    normals : (V, 3) or (C, 3) float32 C-contiguous array
+    domain : {'POINT', 'CORNER'}
 
     Returns
     -------
@@ -79,7 +80,7 @@ def _set_custom_normal_attribute(mesh, normals):
         attribute has been removed again and nothing changed.
     """
     _remove_custom_normal_attribute(mesh)
-    attribute = mesh.attributes.new(CUSTOM_NORMAL_ATTRIBUTE, 'FLOAT_VECTOR', 'POINT')
+    attribute = mesh.attributes.new(CUSTOM_NORMAL_ATTRIBUTE, 'FLOAT_VECTOR', domain)
     attribute.data.foreach_set("vector", normals.ravel())
     if mesh.has_custom_normals:
         return True
@@ -100,3 +101,17 @@ def set_custom_normals(mesh, vertex_normals):
     normals = np.ascontiguousarray(vertex_normals, dtype=np.float32)
     if not _set_custom_normal_attribute(mesh, normals):
         mesh.normals_split_custom_set_from_vertices(normals)
+
+
+def set_custom_corner_normals(mesh, corner_normals):
+    """Give every face corner its own custom normal (sharp edges split them).
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+    corner_normals : (C, 3) array_like
+        Unit normals, one per corner.
+    """
+    normals = np.ascontiguousarray(corner_normals, dtype=np.float32)
+    if not _set_custom_normal_attribute(mesh, normals, 'CORNER'):
+        mesh.normals_split_custom_set(normals)

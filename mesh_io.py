@@ -71,6 +71,7 @@ class MeshInput:
     attributes: list = field(default_factory=list)  # of attributes.Attribute, mesh domains
     shape_keys: list = field(default_factory=list)  # of attributes.ShapeKey
     vertex_groups: object = None  # attributes.VertexGroups of the object, or None
+    sharp_edges: np.ndarray | None = None  # (S, 2) vertex pairs to keep sharp
 
 
 @dataclass
@@ -89,6 +90,8 @@ class MeshOutput:
     attributes: list = field(default_factory=list)  # of attributes.Attribute
     shape_keys: list = field(default_factory=list)  # of attributes.ShapeKey
     vertex_groups: object = None  # attributes.VertexGroups, or None
+    corner_normals: np.ndarray | None = None  # (C', 3) float32 when sharp edges split normals
+    sharp_edges: np.ndarray | None = None  # (E', ) bool, the children of sharp edges
 
 
 def _get(collection, prop, count, width, dtype):
@@ -124,6 +127,40 @@ def read_topology(mesh):
     mesh.polygons.foreach_get("loop_start", face_offsets[:-1])
     face_offsets[-1] = n_corners
     return positions.reshape(n_verts, 3), corner_verts, face_offsets
+
+
+def read_sharp_edges(mesh):
+    """The mesh's sharp edges as vertex pairs, or None if it has none.
+
+    Edges marked sharp always count.  Faces shaded flat count (all their edges
+    become sharp) only when some faces are smooth: a mesh that is flat
+    everywhere is in Blender's default state for new primitives, not marked
+    by an artist, and is subdivided smooth.
+
+    Returns
+    -------
+    (S, 2) int32 array or None
+    """
+    n_edges = len(mesh.edges)
+    if n_edges == 0:
+        return None
+    sharp = np.zeros(n_edges, dtype=bool)
+    edge_attr = mesh.attributes.get("sharp_edge")
+    if edge_attr is not None and edge_attr.domain == 'EDGE':
+        edge_attr.data.foreach_get("value", sharp)
+    face_attr = mesh.attributes.get("sharp_face")
+    if face_attr is not None and face_attr.domain == 'FACE':
+        flat = np.zeros(len(mesh.polygons), dtype=bool)
+        face_attr.data.foreach_get("value", flat)
+        if flat.any() and not flat.all():
+            _, _, offsets = read_topology(mesh)
+            corner_edge = _get(mesh.attributes[CORNER_EDGE].data, "value", len(mesh.loops), 1,
+                               np.int32)
+            sharp[corner_edge[np.repeat(flat, np.diff(offsets))]] = True
+    if not sharp.any():
+        return None
+    verts = _get(mesh.attributes[EDGE_VERTS].data, "value", n_edges, 2, np.int32)
+    return verts.reshape(-1, 2)[sharp]
 
 
 def read_material_index(mesh):
@@ -215,10 +252,11 @@ def triangulated(mesh_input, tri_corners, tri_faces):
         attributes=mesh_input.attributes,
         shape_keys=mesh_input.shape_keys,
         vertex_groups=mesh_input.vertex_groups,
+        sharp_edges=mesh_input.sharp_edges,
     )
 
 
-def read_mesh(mesh, triangles_only, obj=None):
+def read_mesh(mesh, triangles_only, obj=None, use_sharp_edges=False):
     """Read a mesh for the engine.
 
     Parameters
@@ -229,6 +267,8 @@ def read_mesh(mesh, triangles_only, obj=None):
         triangulated with Blender's own triangulation.
     obj : bpy.types.Object, optional
         An object using the mesh, for its vertex groups.
+    use_sharp_edges : bool
+        Read the sharp edges (see :func:`read_sharp_edges`).
 
     Returns
     -------
@@ -248,6 +288,7 @@ def read_mesh(mesh, triangles_only, obj=None):
         attributes=attributes.read_attributes(mesh, skip_attributes(mesh)),
         shape_keys=attributes.read_shape_keys(mesh),
         vertex_groups=attributes.read_vertex_groups(obj, mesh, read_vertex_groups),
+        sharp_edges=read_sharp_edges(mesh) if use_sharp_edges else None,
     )
     if triangles_only and np.any(np.diff(face_offsets) > 3):
         mesh_input = triangulated(mesh_input, *read_loop_triangles(mesh))
@@ -450,6 +491,9 @@ def build_output(mesh_input, result, store_blend_weights, uv_smooth="NONE"):
         attributes=carried,
         shape_keys=attributes.carry_shape_keys(mesh_input.shape_keys, result, rule),
         vertex_groups=attributes.carry_vertex_groups(mesh_input.vertex_groups, result, rule),
+        corner_normals=(None if result.sharp_edges is None
+                        else np.ascontiguousarray(result.corner_normals, dtype=np.float32)),
+        sharp_edges=result.sharp_edges,
         positions=np.ascontiguousarray(result.positions, dtype=np.float32).ravel(),
         corner_verts=np.ascontiguousarray(result.corner_verts, dtype=np.int32),
         loop_starts=np.ascontiguousarray(result.face_offsets[:-1], dtype=np.int32),
@@ -502,7 +546,8 @@ def _write_attribute(mesh, name, data_type, domain, prop, values):
     if existing is not None:
         mesh.attributes.remove(existing)
     attribute = mesh.attributes.new(name, data_type, domain)
-    _set(attribute.data, prop, values, np.float32 if data_type == 'FLOAT' else np.int32)
+    dtype = {'FLOAT': np.float32, 'BOOLEAN': bool}.get(data_type, np.int32)
+    _set(attribute.data, prop, values, dtype)
 
 
 def write_mesh(mesh, output, blend_attribute_name, final_normals=None):
@@ -527,6 +572,10 @@ def write_mesh(mesh, output, blend_attribute_name, final_normals=None):
     if output.blend_weights is not None:
         _write_attribute(mesh, blend_attribute_name, 'FLOAT', 'POINT', "value",
                          output.blend_weights)
-    normals = output.normals if output.normals is not None else final_normals(mesh)
-    compat.set_custom_normals(mesh, normals)
+    if output.sharp_edges is not None:
+        _write_attribute(mesh, "sharp_edge", 'BOOLEAN', 'EDGE', "value", output.sharp_edges)
+        compat.set_custom_corner_normals(mesh, output.corner_normals)
+    else:
+        normals = output.normals if output.normals is not None else final_normals(mesh)
+        compat.set_custom_normals(mesh, normals)
     mesh.update()

@@ -250,17 +250,20 @@ def cached_subdivide(mesh_input, settings, base_normals, blend_weights):
     ------
     SubdivisionError
     """
+    sharp = mesh_input.sharp_edges
     plan_key = topology_key(mesh_input.corner_verts, mesh_input.face_offsets,
-                            len(mesh_input.positions), settings)
+                            len(mesh_input.positions), settings, sharp)
     key = (plan_key, result_key(plan_key, mesh_input.positions, base_normals, settings))
     previous = RESULTS.result(key[1])
     if previous is not None:
         return previous.reblend(settings.blend_factor, settings.blend_source,
                                 blend_weights, settings.blend_interpolation), key
+    # Blender's vertex normals serve as surface normals unless sharp edges split them
+    defer = settings.normal_weighting in BLENDER_SURFACE_WEIGHTINGS and sharp is None
     result = subdivide(mesh_input.positions, mesh_input.corner_verts,
                        mesh_input.face_offsets, settings, base_normals=base_normals,
-                       blend_weights=blend_weights, plan=RESULTS.plan(plan_key),
-                       defer_surface=settings.normal_weighting in BLENDER_SURFACE_WEIGHTINGS)
+                       blend_weights=blend_weights, sharp_edges=sharp,
+                       plan=RESULTS.plan(plan_key), defer_surface=defer)
     return result, key
 
 
@@ -296,7 +299,7 @@ def compute_job(job, settings, props, messages):
     """
     mesh, obj = job.mesh, job.objects[0]
     mesh_input = mesh_io.read_mesh(mesh, triangles_only=settings.scheme in TRIANGLE_SCHEMES,
-                                   obj=obj)
+                                   obj=obj, use_sharp_edges=props.use_sharp_edges)
     if mesh_input.n_triangulated:
         messages.append(('INFO', triangulation_message(
             obj.name, mesh_input.n_triangulated, settings.scheme)))

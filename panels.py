@@ -27,6 +27,7 @@ def draw_settings(layout, props):
     row = col.row()
     row.active = props.scheme == 'CATMULL_CLARK'
     row.prop(props, "uv_smooth")
+    col.prop(props, "use_sharp_edges")
 
     col = layout.column(heading="Normals")
     col.prop(props, "normal_level")

@@ -226,6 +226,15 @@ class SettingsMixin:
         default='PRESERVE_BOUNDARIES',
         options=_OPTIONS,
     )
+    use_sharp_edges: BoolProperty(
+        name="Use Sharp Edges",
+        description=(
+            "Keep edges marked sharp (and faces shaded flat, unless every face is) sharp: "
+            "each side gets its own subdivided normals"
+        ),
+        default=True,
+        options=_OPTIONS,
+    )
     geometry: EnumProperty(
         name="Geometry",
         description="Subdivide the positions, or keep them on the coarse faces",

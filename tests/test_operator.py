@@ -123,7 +123,8 @@ SETTING_NAMES = (
     "scheme", "levels", "normal_level", "normal_weighting", "averaging",
     "spherical_tolerance", "spherical_iterations", "blend_source",
     "blend_attribute", "blend_interpolation", "blend_factor",
-    "boundary_smooth", "uv_smooth", "geometry", "store_blend_weights", "visualize",
+    "boundary_smooth", "uv_smooth", "use_sharp_edges", "geometry", "store_blend_weights",
+    "visualize",
 )
 
 
@@ -921,3 +922,61 @@ def test_linked_mesh_cancels(addon, tmp_path):
     before = snapshot(obj.data)
     assert "library" in run_expect_error(levels=1)
     assert_untouched(obj.data, before)
+
+
+# --- sharp edges ---------------------------------------------------------------------
+
+def mark(mesh, name, domain, values):
+    attribute = mesh.attributes.get(name) or mesh.attributes.new(name, 'BOOLEAN', domain)
+    attribute.data.foreach_set("value", np.asarray(values, dtype=bool))
+
+
+def coarse_face_normals(mesh):
+    values = np.empty(len(mesh.polygons) * 3, np.float32)
+    mesh.polygons.foreach_get("normal", values)
+    return values.reshape(-1, 3)
+
+
+def test_edges_marked_sharp_split_the_normals_and_stay_sharp(addon):
+    obj = add_cube()
+    mark(obj.data, "sharp_face", 'FACE', np.zeros(6))
+    mark(obj.data, "sharp_edge", 'EDGE', np.ones(12))
+    face_n = coarse_face_normals(obj.data)
+    origin = engine_result(obj.data, levels=2).face_origin
+    run(levels=2)
+    np.testing.assert_allclose(corner_normals(obj.data), np.repeat(face_n[origin], 4, axis=0),
+                               atol=1e-5)
+    sharp = np.zeros(len(obj.data.edges), dtype=bool)
+    obj.data.attributes["sharp_edge"].data.foreach_get("value", sharp)
+    assert sharp.sum() == 12 * 4
+
+
+def test_a_face_shaded_flat_among_smooth_faces_stays_flat(addon):
+    obj = add_cube()
+    mark(obj.data, "sharp_face", 'FACE', [True, False, False, False, False, False])
+    face_n = coarse_face_normals(obj.data)
+    origin = engine_result(obj.data, levels=2).face_origin
+    run(levels=2)
+    flat = np.repeat(origin == 0, 4)
+    np.testing.assert_allclose(corner_normals(obj.data)[flat], np.tile(face_n[0], (flat.sum(), 1)),
+                               atol=1e-5)
+
+
+def test_a_mesh_flat_everywhere_is_subdivided_smooth(addon):
+    obj = add_cube()
+    mark(obj.data, "sharp_face", 'FACE', np.ones(6))
+    expected = engine_result(obj.data, levels=2)
+    run(levels=2)
+    assert "sharp_edge" not in obj.data.attributes
+    np.testing.assert_allclose(corner_normals(obj.data),
+                               expected.normals[expected.corner_verts], atol=1e-5)
+
+
+def test_use_sharp_edges_off_ignores_marked_edges(addon):
+    obj = add_cube()
+    mark(obj.data, "sharp_face", 'FACE', np.zeros(6))
+    mark(obj.data, "sharp_edge", 'EDGE', np.ones(12))
+    expected = engine_result(obj.data, levels=2)
+    run(levels=2, use_sharp_edges=False)
+    np.testing.assert_allclose(corner_normals(obj.data),
+                               expected.normals[expected.corner_verts], atol=1e-5)
