@@ -25,7 +25,7 @@ BLEND_OUTPUT = "subdivision_shading_blend"
 
 HANDLED_ATTRIBUTES = frozenset({
     POSITION, MATERIAL_INDEX, compat.CUSTOM_NORMAL_ATTRIBUTE,
-    "sharp_face", "sharp_edge",  # the result is smooth-shaded everywhere
+    "sharp_face", "sharp_edge",  # read by use_sharp_edges, written anew
     # the add-on's own outputs, written anew when asked for
     BLEND_OUTPUT, *visualize.ATTRIBUTE_NAMES,
 })

@@ -63,6 +63,7 @@ def smooth_level(topo, ids, values):
     child_ids : (4 C,) int
         Face-varying vertex of every child corner (quad split numbering).
     child_values : (n', k) float
+        Some entries may be unused (the second side of a smooth edge).
     """
     c = np.arange(topo.n_corners, dtype=INDEX)
     nxt, prv, face = topo.corner_next, topo.corner_prev, topo.corner_face
@@ -90,7 +91,9 @@ def smooth_level(topo, ids, values):
     sums = np.zeros_like(values)
     for k in range(values.shape[1]):
         sums[:, k] = np.bincount(ids[inner], weights=share[inner, k], minlength=n_ids)
-    inner_ids = np.unique(ids[inner])
+    present = np.zeros(n_ids, dtype=bool)
+    present[ids[inner]] = True
+    inner_ids = np.flatnonzero(present)
     nv = topo.valence[topo.corner_verts[_first_corner(ids, n_ids)[inner_ids]]].astype(np.float64)
     vert_val[inner_ids] = ((nv - 2) / nv)[:, None] * values[inner_ids] + sums[inner_ids]
 
@@ -109,9 +112,8 @@ def smooth_level(topo, ids, values):
     child[:, 1] = n_ids + slot
     child[:, 2] = n_ids + topo.n_corners + face
     child[:, 3] = n_ids + slot[prv]
-    all_values = np.concatenate([vert_val, edge_val, centroid])
-    used, child_ids = np.unique(child.ravel(), return_inverse=True)
-    return child_ids.ravel().astype(INDEX), all_values[used]
+    # slots of the second half of smooth edges stay unused: no compaction (sorting) needed
+    return child.ravel(), np.concatenate([vert_val, edge_val, centroid])
 
 
 def _first_corner(ids, n):

@@ -94,6 +94,8 @@ class SubdivisionResult:
     warnings: list = field(default_factory=list)
     corner_normals: np.ndarray = None
     sharp_edges: np.ndarray = None
+    #: interpolated corner data by input, shared with reblended copies of the result
+    corner_cache: dict = field(default_factory=dict, repr=False)
 
     @property
     def n_faces(self):
@@ -119,12 +121,18 @@ class SubdivisionResult:
         if uv_smooth not in UV_SMOOTH:
             raise SubdivisionError(
                 f"uv_smooth must be one of {', '.join(UV_SMOOTH)}; got {uv_smooth!r}")
+        values = np.asarray(values)
+        key = (uv_smooth, values.shape, values.dtype.str, values.tobytes())
+        if key in self.corner_cache:  # e.g. a reblended result's UV maps
+            return self.corner_cache[key]
         if uv_smooth == "PRESERVE_BOUNDARIES" and self.settings.scheme == "CATMULL_CLARK":
-            return smooth_corners(self.plan, values)
-        values = self.plan.per_corner(values)
-        for level in self.levels:
-            values = level.carry_corners(values)
-        return values
+            out = smooth_corners(self.plan, values)
+        else:
+            out = self.plan.per_corner(values)
+            for level in self.levels:
+                out = level.carry_corners(out)
+        self.corner_cache[key] = out
+        return out
 
     def finish(self, surface_normals=None):
         """The result with its surface normals and final (blended) normals.
