@@ -145,7 +145,7 @@ def one_run(addon, base, scheme, levels, timings):
                        Settings(scheme=scheme, levels=levels), timings=timings,
                        defer_surface=True)
     t2 = time.perf_counter()
-    output = mesh_io.build_output(mesh_input, result, False)
+    output = mesh_io.build_output(mesh_input, result, False, "PRESERVE_BOUNDARIES")  # as the operator
     t3 = time.perf_counter()
     finished = []
     mesh_io.write_mesh(obj.data, output, "unused", lambda mesh: finished.append(
