@@ -39,10 +39,10 @@ def digest(*arrays):
     return h.hexdigest()
 
 
-def topology_key(corner_verts, face_offsets, n_verts, settings, sharp_edges=None):
-    """Key of a plan: the faces, the vertex count, the sharp edges, scheme, levels
-    and boundary rule."""
-    return (digest(corner_verts, face_offsets, sharp_edges), int(n_verts), settings.scheme,
+def topology_key(corner_verts, face_offsets, n_verts, settings, *extra):
+    """Key of a plan: the faces, the vertex count, the scheme, levels and boundary
+    rule, and any ``extra`` arrays the plan depends on (sharp edges, creases)."""
+    return (digest(corner_verts, face_offsets, *extra), int(n_verts), settings.scheme,
             settings.levels, settings.boundary_smooth)
 
 

@@ -26,6 +26,7 @@ BLEND_OUTPUT = "subdivision_shading_blend"
 HANDLED_ATTRIBUTES = frozenset({
     POSITION, MATERIAL_INDEX, compat.CUSTOM_NORMAL_ATTRIBUTE,
     "sharp_face", "sharp_edge",  # read by use_sharp_edges, written anew
+    "crease_edge", "crease_vert",  # read by use_creases (they shape the result)
     # the add-on's own outputs, written anew when asked for
     BLEND_OUTPUT, *visualize.ATTRIBUTE_NAMES,
 })
@@ -72,6 +73,7 @@ class MeshInput:
     shape_keys: list = field(default_factory=list)  # of attributes.ShapeKey
     vertex_groups: object = None  # attributes.VertexGroups of the object, or None
     sharp_edges: np.ndarray | None = None  # (S, 2) vertex pairs to keep sharp
+    creases: tuple | None = None  # see read_creases
 
 
 @dataclass
@@ -161,6 +163,33 @@ def read_sharp_edges(mesh):
         return None
     verts = _get(mesh.attributes[EDGE_VERTS].data, "value", n_edges, 2, np.int32)
     return verts.reshape(-1, 2)[sharp]
+
+
+def read_creases(mesh):
+    """Blender's edge and vertex creases as OpenSubdiv sharpness, or None.
+
+    A crease ``c`` in [0, 1] is the sharpness ``10 c**2``, as Blender's
+    Subdivision Surface modifier converts it (checked against the modifier).
+
+    Returns
+    -------
+    (pairs (S, 2) int32, edge sharpness (S,), vertex sharpness (V,) or None) or None
+    """
+    pairs = edge_values = vertex_values = None
+    edge_attr = mesh.attributes.get("crease_edge")
+    if edge_attr is not None and edge_attr.domain == 'EDGE' and edge_attr.data_type == 'FLOAT':
+        c = _get(edge_attr.data, "value", len(mesh.edges), 1, np.float32)
+        used = c > 0
+        verts = _get(mesh.attributes[EDGE_VERTS].data, "value", len(mesh.edges), 2, np.int32)
+        pairs, edge_values = verts.reshape(-1, 2)[used], 10.0 * c[used].astype(np.float64) ** 2
+    vert_attr = mesh.attributes.get("crease_vert")
+    if vert_attr is not None and vert_attr.domain == 'POINT' and vert_attr.data_type == 'FLOAT':
+        c = _get(vert_attr.data, "value", len(mesh.vertices), 1, np.float32)
+        if np.any(c > 0):
+            vertex_values = 10.0 * np.clip(c, 0.0, 1.0).astype(np.float64) ** 2
+    if (pairs is None or pairs.size == 0) and vertex_values is None:
+        return None
+    return pairs, edge_values, vertex_values
 
 
 def read_material_index(mesh):
@@ -253,10 +282,11 @@ def triangulated(mesh_input, tri_corners, tri_faces):
         shape_keys=mesh_input.shape_keys,
         vertex_groups=mesh_input.vertex_groups,
         sharp_edges=mesh_input.sharp_edges,
+        creases=mesh_input.creases,
     )
 
 
-def read_mesh(mesh, triangles_only, obj=None, use_sharp_edges=False):
+def read_mesh(mesh, triangles_only, obj=None, use_sharp_edges=False, use_creases=False):
     """Read a mesh for the engine.
 
     Parameters
@@ -269,6 +299,8 @@ def read_mesh(mesh, triangles_only, obj=None, use_sharp_edges=False):
         An object using the mesh, for its vertex groups.
     use_sharp_edges : bool
         Read the sharp edges (see :func:`read_sharp_edges`).
+    use_creases : bool
+        Read the edge and vertex creases (see :func:`read_creases`).
 
     Returns
     -------
@@ -289,6 +321,7 @@ def read_mesh(mesh, triangles_only, obj=None, use_sharp_edges=False):
         shape_keys=attributes.read_shape_keys(mesh),
         vertex_groups=attributes.read_vertex_groups(obj, mesh, read_vertex_groups),
         sharp_edges=read_sharp_edges(mesh) if use_sharp_edges else None,
+        creases=read_creases(mesh) if use_creases else None,
     )
     if triangles_only and np.any(np.diff(face_offsets) > 3):
         mesh_input = triangulated(mesh_input, *read_loop_triangles(mesh))

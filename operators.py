@@ -250,9 +250,10 @@ def cached_subdivide(mesh_input, settings, base_normals, blend_weights):
     ------
     SubdivisionError
     """
-    sharp = mesh_input.sharp_edges
+    sharp, creases = mesh_input.sharp_edges, mesh_input.creases
     plan_key = topology_key(mesh_input.corner_verts, mesh_input.face_offsets,
-                            len(mesh_input.positions), settings, sharp)
+                            len(mesh_input.positions), settings, sharp,
+                            *(creases if creases is not None else ()))
     key = (plan_key, result_key(plan_key, mesh_input.positions, base_normals, settings))
     previous = RESULTS.result(key[1])
     if previous is not None:
@@ -262,7 +263,7 @@ def cached_subdivide(mesh_input, settings, base_normals, blend_weights):
     defer = settings.normal_weighting in BLENDER_SURFACE_WEIGHTINGS and sharp is None
     result = subdivide(mesh_input.positions, mesh_input.corner_verts,
                        mesh_input.face_offsets, settings, base_normals=base_normals,
-                       blend_weights=blend_weights, sharp_edges=sharp,
+                       blend_weights=blend_weights, sharp_edges=sharp, creases=creases,
                        plan=RESULTS.plan(plan_key), defer_surface=defer)
     return result, key
 
@@ -299,7 +300,12 @@ def compute_job(job, settings, props, messages):
     """
     mesh, obj = job.mesh, job.objects[0]
     mesh_input = mesh_io.read_mesh(mesh, triangles_only=settings.scheme in TRIANGLE_SCHEMES,
-                                   obj=obj, use_sharp_edges=props.use_sharp_edges)
+                                   obj=obj, use_sharp_edges=props.use_sharp_edges,
+                                   use_creases=props.use_creases)
+    if mesh_input.creases is not None and settings.scheme in TRIANGLE_SCHEMES:
+        messages.append(('WARNING', object_message(
+            obj.name, f"creases are used by Catmull-Clark only; "
+                      f"{TRIANGLE_SCHEMES[settings.scheme]} ignores them")))
     if mesh_input.n_triangulated:
         messages.append(('INFO', triangulation_message(
             obj.name, mesh_input.n_triangulated, settings.scheme)))

@@ -226,6 +226,15 @@ class SettingsMixin:
         default='PRESERVE_BOUNDARIES',
         options=_OPTIONS,
     )
+    use_creases: BoolProperty(
+        name="Use Creases",
+        description=(
+            "Use the mesh's edge and vertex creases as semi-sharp creases "
+            "(Catmull-Clark; as the Subdivision Surface modifier does)"
+        ),
+        default=True,
+        options=_OPTIONS,
+    )
     use_sharp_edges: BoolProperty(
         name="Use Sharp Edges",
         description=(

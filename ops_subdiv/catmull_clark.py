@@ -26,27 +26,66 @@ on arbitrary topological meshes*, Computer-Aided Design 10(6), 1978.
 import numpy as np
 
 from .errors import SubdivisionError
-from .loop import add_boundary_curve_rule
 from .refinement import face_corner_pairs, quad_split
 from .stencils import StencilBuilder
 
 BOUNDARY_SMOOTH = ("ALL", "PRESERVE_CORNERS")
 
 
-def refine(topo, boundary_smooth="ALL"):
-    """One level of Catmull-Clark subdivision.
+SMOOTH, CREASE, CORNER = 0, 1, 2
+
+
+def vertex_rules(topo, edge_sharpness, vertex_sharpness):
+    """The vertex rule of every vertex: smooth (or dart), crease or corner.
+
+    Boundary edges count as infinitely sharp, as do vertices with a vertex
+    sharpness above 0 (DeRose, Kass & Truong 1998; OpenSubdiv's rules).
+
+    Returns
+    -------
+    (V,) int
+    """
+    sharp = np.repeat(edge_sharpness > 0, 2)
+    count = np.bincount(topo.edges.ravel(), weights=sharp, minlength=topo.n_verts)
+    rule = np.full(topo.n_verts, SMOOTH, dtype=np.int8)
+    rule[count == 2] = CREASE
+    rule[(count > 2) | (vertex_sharpness > 0)] = CORNER
+    return rule
+
+
+def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=None):
+    """One level of Catmull-Clark subdivision, with semi-sharp creases.
 
     Parameters
     ----------
     topo : Topology
         Any polygon mesh (``V`` vertices, ``E`` edges, ``F`` faces).
     boundary_smooth : {'ALL', 'PRESERVE_CORNERS'}
+    edge_sharpness : (E,) float, optional
+        Crease sharpness of every edge (0 = smooth; OpenSubdiv's units: an
+        edge of sharpness ``s`` stays a crease for ``s`` levels).
+    vertex_sharpness : (V,) float, optional
+        Corner sharpness of every vertex.
 
     Returns
     -------
     Refinement
         ``stencil`` is the ``(V + E + F, V)`` Catmull-Clark map: updated old
-        vertices, then edge points in edge order, then face points.
+        vertices, then edge points in edge order, then face points.  With
+        sharpness, ``child_edge_sharpness`` and ``child_vertex_sharpness``
+        hold the child level's (uniform rule: one less per level).
+
+    Notes
+    -----
+    Semi-sharp creases (DeRose, Kass & Truong 1998, as in OpenSubdiv):
+
+    * an edge point of sharpness ``s`` is ``w`` times the midpoint plus
+      ``1 - w`` times the smooth point, ``w = min(s, 1)``;
+    * a vertex takes the smooth (0 or 1 sharp edges: dart), crease (2: 3/4 of
+      itself, 1/8 of each sharp neighbour) or corner (more, or a sharp
+      vertex: it stays) rule; where the rule changes from this level to the
+      next, the two masks are blended with the mean sharpness of what turns
+      smooth (clamped to 1).
     """
     if boundary_smooth not in BOUNDARY_SMOOTH:
         raise SubdivisionError(
@@ -56,55 +95,88 @@ def refine(topo, boundary_smooth="ALL"):
     cv, ce = topo.corner_verts, topo.corner_edge
     b = StencilBuilder(v + e + f, v)
     inv_m = 1.0 / topo.face_sizes[topo.corner_face]  # per corner: 1 / size of its face
+    es = np.zeros(e) if edge_sharpness is None else np.asarray(edge_sharpness, dtype=np.float64)
+    vs = np.zeros(v) if vertex_sharpness is None else np.asarray(vertex_sharpness, dtype=np.float64)
 
     # face points: the centroid
     b.add(v + e + topo.corner_face, cv, inv_m)
 
-    # edge points.  Interior: 1/4 of each end plus 1/4 of each face point; the
-    # ends' share of the face points is folded into their weight, so every
+    # edge points.  Smooth interior: 1/4 of each end plus 1/4 of each face point;
+    # the ends' share of the face points is folded into their weight, so every
     # coarse vertex appears once: ends 1/4 + 1/(4 m0) + 1/(4 m1), the other
-    # corners of face i 1/(4 m_i).  Boundary: the midpoint.
+    # corners of face i 1/(4 m_i).  Boundary: the midpoint.  Creases: blended.
     inner = ~topo.boundary_edge
+    w = np.where(inner, np.minimum(es, 1.0), 1.0)
     rows = v + np.arange(e)
     ec = topo.edge_corners
     inv_m0 = inv_m[ec[:, 0]]
     inv_m1 = np.where(inner, inv_m[np.maximum(ec[:, 1], 0)], 0.0)
-    ends = np.where(inner, 0.25 * (1.0 + inv_m0 + inv_m1), 0.5)
+    ends = (1.0 - w) * 0.25 * (1.0 + inv_m0 + inv_m1) + w * 0.5
     b.add(rows, topo.edges[:, 0], ends)
     b.add(rows, topo.edges[:, 1], ends)
     pc, pd, pm = face_corner_pairs(topo, first=2)
-    take = inner[ce[pc]]
-    b.add(rows[ce[pc[take]]], cv[pd[take]], 0.25 / pm[take])
+    take = inner[ce[pc]] & (w[ce[pc]] < 1.0)
+    b.add(rows[ce[pc[take]]], cv[pd[take]], (1.0 - w[ce[pc[take]]]) * 0.25 / pm[take])
 
-    # interior vertices of valence n: (n - 2)/n of itself, 1/n^2 of each
-    # neighbour and 1/n^2 of each face point, folded the same way: itself
-    # (n - 2)/n + sum_f 1/(n^2 m_f); a neighbour 1/n^2 (1 + 1/m0 + 1/m1) over
-    # the two faces of their edge; a corner of face f not next to the vertex
-    # 1/(n^2 m_f).
+    # vertex rules of this level and the next; blend where they change
+    es_all = np.where(topo.boundary_edge, np.inf, es)
+    vs_all = vs.copy()
+    vs_all[topo.valence == 0] = np.inf  # loose vertices stay
+    if boundary_smooth == "PRESERVE_CORNERS":
+        vs_all[topo.boundary_vert & (topo.vert_face_count == 1)] = np.inf
+    es_next, vs_next = np.maximum(es_all - 1.0, 0.0), np.maximum(vs_all - 1.0, 0.0)
+    rule, rule_next = vertex_rules(topo, es_all, vs_all), vertex_rules(topo, es_next, vs_next)
+    turned = (es_all > 0) & (es_next <= 0)
+    ends_of = topo.edges.ravel()
+    total = np.bincount(ends_of, weights=np.repeat(np.where(turned, es_all, 0.0), 2), minlength=v)
+    count = np.bincount(ends_of, weights=np.repeat(turned, 2), minlength=v)
+    vturn = (vs_all > 0) & (vs_next <= 0)
+    total += np.where(vturn, vs_all, 0.0)
+    count += vturn
+    frac = np.minimum(np.divide(total, count, out=np.zeros(v), where=count > 0), 1.0)
+    coef = np.zeros((v, 3))
+    same = rule == rule_next
+    idx = np.arange(v)
+    coef[idx[same], rule[same]] = 1.0
+    np.add.at(coef, (idx[~same], rule[~same]), frac[~same])
+    np.add.at(coef, (idx[~same], rule_next[~same]), 1.0 - frac[~same])
+
+    # smooth part, for interior vertices of valence n: (n - 2)/n of itself,
+    # 1/n^2 of each neighbour and of each face point, folded as for edges
     n = topo.valence.astype(np.float64)
-    interior = (~topo.boundary_vert) & (topo.valence > 0)
-    iv = np.flatnonzero(interior)
+    cs = coef[:, SMOOTH]
+    iv = np.flatnonzero(cs > 0)
     face_share = np.bincount(cv, weights=inv_m, minlength=v)
-    b.add(iv, iv, (n[iv] - 2.0) / n[iv] + face_share[iv] / n[iv] ** 2)
+    b.add(iv, iv, cs[iv] * ((n[iv] - 2.0) / n[iv] + face_share[iv] / n[iv] ** 2))
     along = 1.0 + inv_m0 + inv_m1
     for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
-        t = interior[src]
-        b.add(src[t], dst[t], along[t] / n[src[t]] ** 2)
+        t = cs[src] > 0
+        b.add(src[t], dst[t], cs[src[t]] * along[t] / n[src[t]] ** 2)
     pc, pd, pm = face_corner_pairs(topo, first=2, skip_end=1)
     owner = cv[pc]
-    t = interior[owner]
-    b.add(owner[t], cv[pd[t]], 1.0 / (n[owner[t]] ** 2 * pm[t]))
+    t = cs[owner] > 0
+    b.add(owner[t], cv[pd[t]], cs[owner[t]] / (n[owner[t]] ** 2 * pm[t]))
 
-    # boundary vertices and corners
-    smooth = topo.boundary_vert.copy()
-    if boundary_smooth == "PRESERVE_CORNERS":
-        corner = topo.boundary_vert & (topo.vert_face_count == 1)
-        smooth &= ~corner
-        cv = np.flatnonzero(corner)
-        b.add(cv, cv, 1.0)
-    add_boundary_curve_rule(b, topo, smooth)
-    loose = np.flatnonzero(topo.valence == 0)
-    b.add(loose, loose, 1.0)
+    # crease part: 3/4 of itself, 1/8 of the far end of each of its two sharp
+    # edges (sharp at the level whose rule is the crease rule)
+    cc = coef[:, CREASE]
+    cvx = np.flatnonzero(cc > 0)
+    b.add(cvx, cvx, 0.75 * cc[cvx])
+    for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
+        sharp_here = np.where(rule[src] == CREASE, es_all > 0, es_next > 0)
+        t = (cc[src] > 0) & sharp_here
+        b.add(src[t], dst[t], 0.125 * cc[src[t]])
+
+    # corner part: it stays
+    ck = coef[:, CORNER]
+    kv = np.flatnonzero(ck > 0)
+    b.add(kv, kv, ck[kv])
 
     level.stencil = b.build()
+    if edge_sharpness is not None or vertex_sharpness is not None:
+        n_inner = level.topology.n_edges - 2 * e
+        level.child_edge_sharpness = np.concatenate(
+            [np.repeat(np.maximum(es - 1.0, 0.0), 2), np.zeros(n_inner)])
+        level.child_vertex_sharpness = np.concatenate(
+            [np.maximum(vs - 1.0, 0.0), np.zeros(level.topology.n_verts - v)])
     return level

@@ -217,10 +217,39 @@ class SubdivisionResult:
 
 
 _REFINE = {
-    "LOOP": lambda topo, s: loop.refine(topo),
-    "BUTTERFLY": lambda topo, s: butterfly.refine(topo),
-    "CATMULL_CLARK": lambda topo, s: catmull_clark.refine(topo, s.boundary_smooth),
+    "LOOP": lambda topo, s, es=None, vs=None: loop.refine(topo),
+    "BUTTERFLY": lambda topo, s, es=None, vs=None: butterfly.refine(topo),
+    "CATMULL_CLARK": lambda topo, s, es=None, vs=None: catmull_clark.refine(
+        topo, s.boundary_smooth, es, vs),
 }
+
+
+def _refine_all(topo, settings, levels, edge_sharpness=None, vertex_sharpness=None):
+    """Refine ``levels`` times, carrying crease sharpness down (Catmull-Clark)."""
+    refine = _REFINE[settings.scheme]
+    out = []
+    for _ in range(levels):
+        level = refine(topo, settings, edge_sharpness, vertex_sharpness)
+        out.append(level)
+        edge_sharpness = getattr(level, "child_edge_sharpness", None)
+        vertex_sharpness = getattr(level, "child_vertex_sharpness", None)
+        topo = level.topology
+    return out
+
+
+def _crease_arrays(topo, vertex_origin, creases):
+    """Per-edge and per-vertex sharpness of ``topo`` from ``creases`` (or None, None)."""
+    if creases is None:
+        return None, None
+    pairs, edge_values, vertex_values = creases
+    es = np.zeros(topo.n_edges)
+    hit = topo.find_edges(pairs, vertex_origin)
+    es[hit >= 0] = np.asarray(edge_values, dtype=np.float64)[hit[hit >= 0]]
+    vs = np.zeros(topo.n_verts)
+    if vertex_values is not None:
+        origin = np.arange(topo.n_verts) if vertex_origin is None else vertex_origin
+        vs = np.asarray(vertex_values, dtype=np.float64)[origin]
+    return es, vs
 
 
 def irregular_vertices(topo, scheme):
@@ -295,8 +324,10 @@ class Plan:
         If the scheme cannot subdivide this mesh.
     """
 
-    def __init__(self, n_verts, corner_verts, face_offsets, settings, sharp_edges=None):
+    def __init__(self, n_verts, corner_verts, face_offsets, settings, sharp_edges=None,
+                 creases=None):
         self.key = plan_key(settings)
+        self.input_creases = _as_creases(creases, n_verts)
         self.input_sharp = (None if sharp_edges is None
                             else np.array(sharp_edges, dtype=INDEX).reshape(-1, 2))
         self.n_input_verts = int(n_verts)
@@ -305,21 +336,20 @@ class Plan:
         self.cleaned = clean(n_verts, corner_verts, face_offsets)
         c = self.cleaned
         self.base = Topology(c.n_verts, c.corner_verts, c.face_offsets)
-        refine = _REFINE[settings.scheme]
-        self.levels, topo = [], self.base
+        es, vs = _crease_arrays(self.base, c.vertex_origin, self.input_creases)
+        self.levels = _refine_all(self.base, settings, settings.levels, es, vs)
         origin = (np.arange(self.base.n_faces, dtype=INDEX) if c.face_origin is None
                   else c.face_origin)
-        for _ in range(settings.levels):
-            level = refine(topo, settings)
-            self.levels.append(level)
+        for level in self.levels:
             origin = origin[level.face_parent]
-            topo = level.topology
         self.face_origin = origin
         self.sharp = None
         if self.input_sharp is not None and self.input_sharp.size:
             cut = sharp_half_edges(self.base, c.vertex_origin, self.input_sharp)
             if cut.any():
-                self.sharp = SharpPlan(self, cut, lambda t: refine(t, settings))
+                self.sharp = SharpPlan(self, cut, lambda t, origin: _refine_all(
+                    t, settings, settings.levels,
+                    *_crease_arrays(t, _compose(c.vertex_origin, origin), self.input_creases)))
 
     def normal_space(self, depth):
         """Where the normals of level ``depth`` live: the topology, and for each of
@@ -343,12 +373,15 @@ class Plan:
         """Topology of level ``depth`` (0 = the input mesh)."""
         return self.base if depth == 0 else self.levels[depth - 1].topology
 
-    def fits(self, settings, corner_verts=None, face_offsets=None, sharp_edges=None):
+    def fits(self, settings, corner_verts=None, face_offsets=None, sharp_edges=None,
+             creases=None):
         """Whether this plan serves ``settings`` (and, if given, these faces and
         sharp edges)."""
         if self.key != plan_key(settings):
             return False
         if corner_verts is not None:
+            if not _same_creases(self.input_creases, _as_creases(creases, self.n_input_verts)):
+                return False
             theirs = None if sharp_edges is None else np.asarray(sharp_edges).reshape(-1, 2)
             if (self.input_sharp is None) != (theirs is None) or (
                     theirs is not None and not np.array_equal(self.input_sharp, theirs)):
@@ -366,6 +399,41 @@ class Plan:
         """Input per-corner values for the cleaned base mesh."""
         origin = self.cleaned.corner_origin
         return values if origin is None else np.asarray(values)[origin]
+
+
+def _as_creases(creases, n_verts):
+    """``(pairs (S, 2), edge sharpness (S,), vertex sharpness (V,) or None)`` or None."""
+    if creases is None:
+        return None
+    pairs, edge_values, vertex_values = creases
+    pairs = np.asarray(pairs if pairs is not None else np.zeros((0, 2)), dtype=INDEX).reshape(-1, 2)
+    edge_values = np.asarray(edge_values if edge_values is not None else np.zeros(0), dtype=np.float64)
+    if edge_values.shape != (pairs.shape[0],):
+        raise SubdivisionError(
+            f"crease sharpness must have one value per crease edge ({pairs.shape[0]}); "
+            f"got shape {edge_values.shape}")
+    if vertex_values is not None:
+        vertex_values = _per_vertex(vertex_values, n_verts, "vertex sharpness")
+    if np.any(edge_values < 0) or (vertex_values is not None and np.any(vertex_values < 0)):
+        raise SubdivisionError("crease sharpness must not be negative")
+    if not np.any(edge_values > 0) and (vertex_values is None or not np.any(vertex_values > 0)):
+        return None
+    return pairs, edge_values, vertex_values
+
+
+def _same_creases(a, b):
+    if a is None or b is None:
+        return a is None and b is None
+    return (np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+            and ((a[2] is None and b[2] is None)
+                 or (a[2] is not None and b[2] is not None and np.array_equal(a[2], b[2]))))
+
+
+def _compose(first, second):
+    """Vertex map ``second`` followed by ``first`` (either may be None = identity)."""
+    if first is None:
+        return second
+    return first[second]
 
 
 def plan_key(settings):
@@ -536,8 +604,8 @@ def _normal_warnings(n_opposed, n_cancelled, undefined):
 
 
 def subdivide(positions, corner_verts, face_offsets, settings=None, *,
-              base_normals=None, blend_weights=None, sharp_edges=None, plan=None,
-              timings=None, defer_surface=False, **overrides):
+              base_normals=None, blend_weights=None, sharp_edges=None, creases=None,
+              plan=None, timings=None, defer_surface=False, **overrides):
     """Subdivide a polygon mesh and its normals (subdivision shading).
 
     Parameters
@@ -561,10 +629,16 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
         Vertex pairs of edges to keep sharp: the normal field is refined on
         the mesh cut along them (:mod:`.sharp`), and the result's
         ``corner_normals`` differ on their two sides.
+    creases : tuple, optional
+        ``(pairs, edge_sharpness, vertex_sharpness)``: vertex pairs (S, 2) of
+        crease edges, their sharpness (S,), and a sharpness per vertex (V,)
+        or None, in OpenSubdiv's units (an edge of sharpness s stays a crease
+        for s levels; Blender's crease c in [0, 1] is ``10 c**2``).
+        Catmull-Clark only: the triangle schemes ignore them.
     plan : Plan, optional
         A plan built earlier (e.g. ``previous_result.plan``); it is used when
-        it was built for the same faces, sharp edges, scheme, levels and
-        boundary rule, which skips rebuilding the stencil tables.
+        it was built for the same faces, sharp edges, creases, scheme, levels
+        and boundary rule, which skips rebuilding the stencil tables.
     timings : dict, optional
         Filled with seconds per phase (``'plan'`` plus those of :func:`evaluate`).
     defer_surface : bool
@@ -585,9 +659,9 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
     elif overrides:
         settings = replace(settings, **overrides)
     p = _as_positions(positions)
-    if plan is None or not plan.fits(settings, corner_verts, face_offsets, sharp_edges):
+    if plan is None or not plan.fits(settings, corner_verts, face_offsets, sharp_edges, creases):
         start = time.perf_counter()
-        plan = Plan(p.shape[0], corner_verts, face_offsets, settings, sharp_edges)
+        plan = Plan(p.shape[0], corner_verts, face_offsets, settings, sharp_edges, creases)
         if timings is not None:
             timings["plan"] = timings.get("plan", 0.0) + time.perf_counter() - start
     return evaluate(plan, p, settings, base_normals=base_normals,

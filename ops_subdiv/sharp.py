@@ -55,8 +55,10 @@ class SharpPlan:
         The plan of the whole mesh (its levels are already built).
     cut : (C,) bool
         Sharp half-edges of ``plan.base``.
-    refine : callable
-        ``refine(topology) -> Refinement``, the scheme's.
+    refine_all : callable
+        ``refine_all(topology, vertex_map) -> list of Refinement``: every
+        level of the cut mesh (``vertex_map`` takes cut base vertices to the
+        whole base mesh's, for the creases).
 
     Attributes
     ----------
@@ -68,17 +70,14 @@ class SharpPlan:
         Sharp edges of the whole mesh's finest level.
     """
 
-    def __init__(self, plan, cut, refine):
+    def __init__(self, plan, cut, refine_all):
         base = plan.base
         cv, origin = split_along(base.n_verts, base.corner_verts, base.face_offsets, cut)
         if origin is None:
             origin = np.arange(base.n_verts, dtype=INDEX)
         self.base = Topology(origin.size, cv, base.face_offsets)
-        self.levels, self.to_plain = [], [origin]
-        topo = self.base
-        for whole in plan.levels:
-            level = refine(topo)
-            self.levels.append(level)
+        self.levels, self.to_plain = refine_all(self.base, origin), [origin]
+        for whole, level in zip(plan.levels, self.levels):
             topo = level.topology
             m = np.empty(topo.n_verts, dtype=INDEX)
             m[: self.to_plain[-1].size] = self.to_plain[-1]  # old vertices keep their place

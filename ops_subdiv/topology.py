@@ -304,3 +304,29 @@ class Topology:
         ok = corners >= 0
         out[ok] = self.corner_twin[self.corner_prev[corners[ok]]]
         return out
+
+    def find_edges(self, pairs, vertex_origin=None):
+        """Which of the given vertex pairs each edge is (-1 for none).
+
+        Parameters
+        ----------
+        pairs : (S, 2) int
+            Vertex pairs, in the numbering that ``vertex_origin`` maps to.
+        vertex_origin : (V,) int, optional
+            The numbering of ``pairs`` for every vertex of this topology.
+
+        Returns
+        -------
+        (E,) int
+        """
+        pairs = np.asarray(pairs, dtype=INDEX).reshape(-1, 2)
+        origin = np.arange(self.n_verts, dtype=INDEX) if vertex_origin is None else vertex_origin
+        a, b = origin[self.edges[:, 0]], origin[self.edges[:, 1]]
+        n = int(max(origin.max(initial=0), pairs.max(initial=0))) + 1
+        keys = np.minimum(a, b) * n + np.maximum(a, b)
+        wanted = np.minimum(pairs[:, 0], pairs[:, 1]) * n + np.maximum(pairs[:, 0], pairs[:, 1])
+        if wanted.size == 0:
+            return np.full(self.n_edges, -1, dtype=INDEX)
+        order = np.argsort(wanted, kind="stable")
+        pos = np.clip(np.searchsorted(wanted[order], keys), 0, wanted.size - 1)
+        return np.where(wanted[order][pos] == keys, order[pos], -1)

@@ -153,3 +153,38 @@ def test_uv_smooth_modes_differ_inside_uv_islands(clean_scene):
     r = subdivide(p, cv, fo, levels=2)
     gap = np.abs(r.interpolate_corners(uv, "PRESERVE_BOUNDARIES") - r.interpolate_corners(uv))
     assert gap.max() > 1e-3
+
+
+def crease_setup(kind, crease, every=3):
+    """A primitive with every ``every``-th edge (or vertex) creased by ``crease``."""
+    obj = primitive(kind)
+    mesh = obj.data
+    edges = np.empty(len(mesh.edges) * 2, np.int32)
+    mesh.attributes[".edge_verts"].data.foreach_get("value", edges)
+    edges = edges.reshape(-1, 2)
+    chosen = np.arange(len(edges)) % every == 0
+    values = np.where(chosen, crease, 0.0).astype(np.float32)
+    mesh.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set("value", values)
+    corners = np.where(np.arange(len(mesh.vertices)) % 5 == 0, crease, 0.0).astype(np.float32)
+    mesh.attributes.new("crease_vert", 'FLOAT', 'POINT').data.foreach_set("value", corners)
+    return obj, edges[chosen], values[chosen], corners
+
+
+@pytest.mark.parametrize("crease", [1.0, 0.5, 0.3])
+@pytest.mark.parametrize("levels", [1, 2, 3])
+@pytest.mark.parametrize("kind", ["cube", "monkey"])
+def test_catmull_clark_creases_match_blenders_subsurf(clean_scene, kind, levels, crease):
+    obj, pairs, values, corners = crease_setup(kind, crease)
+    p, cv, fo = mesh_arrays(obj.data)
+    # Blender's crease c is OpenSubdiv sharpness 10 c^2
+    ours = subdivide(p, cv, fo, levels=levels,
+                     creases=(pairs, 10.0 * values.astype(float) ** 2, 10.0 * corners ** 2))
+    mod = obj.modifiers.new("oracle", "SUBSURF")
+    mod.levels, mod.use_limit_surface, mod.use_creases = levels, False, True
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    bp = mesh_arrays(evaluated.to_mesh())[0]
+    evaluated.to_mesh_clear()
+    diag = np.linalg.norm(p.max(0) - p.min(0))
+    assert max_mismatch(ours.positions, bp) / diag < 1e-6
+    smooth = subdivide(p, cv, fo, levels=levels).positions
+    assert np.abs(smooth - ours.positions).max() / diag > 1e-3  # the creases matter

@@ -123,7 +123,8 @@ SETTING_NAMES = (
     "scheme", "levels", "normal_level", "normal_weighting", "averaging",
     "spherical_tolerance", "spherical_iterations", "blend_source",
     "blend_attribute", "blend_interpolation", "blend_factor",
-    "boundary_smooth", "uv_smooth", "use_sharp_edges", "geometry", "store_blend_weights",
+    "boundary_smooth", "uv_smooth", "use_creases", "use_sharp_edges", "geometry",
+    "store_blend_weights",
     "visualize",
 )
 
@@ -980,3 +981,37 @@ def test_use_sharp_edges_off_ignores_marked_edges(addon):
     run(levels=2, use_sharp_edges=False)
     np.testing.assert_allclose(corner_normals(obj.data),
                                expected.normals[expected.corner_verts], atol=1e-5)
+
+
+# --- creases -------------------------------------------------------------------------
+
+def test_creases_shape_the_result_like_blenders_modifier(addon):
+    obj = add_cube()
+    mesh = obj.data
+    mesh.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set(
+        "value", np.where(np.arange(12) % 2 == 0, 0.7, 0.0).astype(np.float32))
+    mod = obj.modifiers.new("oracle", 'SUBSURF')
+    mod.levels, mod.use_limit_surface, mod.use_creases = 2, False, True
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    theirs = np.sort(positions(evaluated.to_mesh()).round(5), axis=0)
+    evaluated.to_mesh_clear()
+    obj.modifiers.remove(mod)
+    run(levels=2)
+    np.testing.assert_allclose(np.sort(positions(obj.data).round(5), axis=0), theirs, atol=2e-5)
+
+
+def test_use_creases_off_ignores_creases(addon):
+    obj = add_cube()
+    obj.data.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set(
+        "value", np.ones(12, np.float32))
+    expected = engine_result(obj.data, levels=2).positions
+    run(levels=2, use_creases=False)
+    np.testing.assert_allclose(positions(obj.data), expected, atol=1e-6)
+
+
+def test_creases_with_loop_are_ignored_with_a_warning(addon, capfd):
+    obj = add_cube()
+    obj.data.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set(
+        "value", np.ones(12, np.float32))
+    run(scheme='LOOP', levels=1)
+    assert "creases are used by Catmull-Clark only" in capfd.readouterr().out
