@@ -230,7 +230,7 @@ class SettingsMixin:
         name="Use Creases",
         description=(
             "Use the mesh's edge and vertex creases as semi-sharp creases "
-            "(Catmull-Clark; as the Subdivision Surface modifier does)"
+            "(Catmull-Clark, as the Subdivision Surface modifier does, and Loop)"
         ),
         default=True,
         options=_OPTIONS,

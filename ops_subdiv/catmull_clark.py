@@ -27,30 +27,10 @@ import numpy as np
 
 from .errors import SubdivisionError
 from .refinement import face_corner_pairs, quad_split
+from .creases import VertexMix
 from .stencils import StencilBuilder
 
 BOUNDARY_SMOOTH = ("ALL", "PRESERVE_CORNERS")
-
-
-SMOOTH, CREASE, CORNER = 0, 1, 2
-
-
-def vertex_rules(topo, edge_sharpness, vertex_sharpness):
-    """The vertex rule of every vertex: smooth (or dart), crease or corner.
-
-    Boundary edges count as infinitely sharp, as do vertices with a vertex
-    sharpness above 0 (DeRose, Kass & Truong 1998; OpenSubdiv's rules).
-
-    Returns
-    -------
-    (V,) int
-    """
-    sharp = np.repeat(edge_sharpness > 0, 2)
-    count = np.bincount(topo.edges.ravel(), weights=sharp, minlength=topo.n_verts)
-    rule = np.full(topo.n_verts, SMOOTH, dtype=np.int8)
-    rule[count == 2] = CREASE
-    rule[(count > 2) | (vertex_sharpness > 0)] = CORNER
-    return rule
 
 
 def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=None):
@@ -95,8 +75,9 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
     cv, ce = topo.corner_verts, topo.corner_edge
     b = StencilBuilder(v + e + f, v)
     inv_m = 1.0 / topo.face_sizes[topo.corner_face]  # per corner: 1 / size of its face
-    es = np.zeros(e) if edge_sharpness is None else np.asarray(edge_sharpness, dtype=np.float64)
-    vs = np.zeros(v) if vertex_sharpness is None else np.asarray(vertex_sharpness, dtype=np.float64)
+    pinned = (topo.boundary_vert & (topo.vert_face_count == 1)
+              if boundary_smooth == "PRESERVE_CORNERS" else None)
+    mix = VertexMix(topo, edge_sharpness, vertex_sharpness, pinned)
 
     # face points: the centroid
     b.add(v + e + topo.corner_face, cv, inv_m)
@@ -106,7 +87,7 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
     # coarse vertex appears once: ends 1/4 + 1/(4 m0) + 1/(4 m1), the other
     # corners of face i 1/(4 m_i).  Boundary: the midpoint.  Creases: blended.
     inner = ~topo.boundary_edge
-    w = np.where(inner, np.minimum(es, 1.0), 1.0)
+    w = mix.edge_weight
     rows = v + np.arange(e)
     ec = topo.edge_corners
     inv_m0 = inv_m[ec[:, 0]]
@@ -118,33 +99,11 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
     take = inner[ce[pc]] & (w[ce[pc]] < 1.0)
     b.add(rows[ce[pc[take]]], cv[pd[take]], (1.0 - w[ce[pc[take]]]) * 0.25 / pm[take])
 
-    # vertex rules of this level and the next; blend where they change
-    es_all = np.where(topo.boundary_edge, np.inf, es)
-    vs_all = vs.copy()
-    vs_all[topo.valence == 0] = np.inf  # loose vertices stay
-    if boundary_smooth == "PRESERVE_CORNERS":
-        vs_all[topo.boundary_vert & (topo.vert_face_count == 1)] = np.inf
-    es_next, vs_next = np.maximum(es_all - 1.0, 0.0), np.maximum(vs_all - 1.0, 0.0)
-    rule, rule_next = vertex_rules(topo, es_all, vs_all), vertex_rules(topo, es_next, vs_next)
-    turned = (es_all > 0) & (es_next <= 0)
-    ends_of = topo.edges.ravel()
-    total = np.bincount(ends_of, weights=np.repeat(np.where(turned, es_all, 0.0), 2), minlength=v)
-    count = np.bincount(ends_of, weights=np.repeat(turned, 2), minlength=v)
-    vturn = (vs_all > 0) & (vs_next <= 0)
-    total += np.where(vturn, vs_all, 0.0)
-    count += vturn
-    frac = np.minimum(np.divide(total, count, out=np.zeros(v), where=count > 0), 1.0)
-    coef = np.zeros((v, 3))
-    same = rule == rule_next
-    idx = np.arange(v)
-    coef[idx[same], rule[same]] = 1.0
-    np.add.at(coef, (idx[~same], rule[~same]), frac[~same])
-    np.add.at(coef, (idx[~same], rule_next[~same]), 1.0 - frac[~same])
-
+    # vertices: smooth, crease and corner masks in the proportions of `mix`
     # smooth part, for interior vertices of valence n: (n - 2)/n of itself,
     # 1/n^2 of each neighbour and of each face point, folded as for edges
     n = topo.valence.astype(np.float64)
-    cs = coef[:, SMOOTH]
+    cs = mix.smooth
     iv = np.flatnonzero(cs > 0)
     face_share = np.bincount(cv, weights=inv_m, minlength=v)
     b.add(iv, iv, cs[iv] * ((n[iv] - 2.0) / n[iv] + face_share[iv] / n[iv] ** 2))
@@ -157,26 +116,8 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
     t = cs[owner] > 0
     b.add(owner[t], cv[pd[t]], cs[owner[t]] / (n[owner[t]] ** 2 * pm[t]))
 
-    # crease part: 3/4 of itself, 1/8 of the far end of each of its two sharp
-    # edges (sharp at the level whose rule is the crease rule)
-    cc = coef[:, CREASE]
-    cvx = np.flatnonzero(cc > 0)
-    b.add(cvx, cvx, 0.75 * cc[cvx])
-    for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
-        sharp_here = np.where(rule[src] == CREASE, es_all > 0, es_next > 0)
-        t = (cc[src] > 0) & sharp_here
-        b.add(src[t], dst[t], 0.125 * cc[src[t]])
-
-    # corner part: it stays
-    ck = coef[:, CORNER]
-    kv = np.flatnonzero(ck > 0)
-    b.add(kv, kv, ck[kv])
+    mix.add_sharp_masks(b, topo)
 
     level.stencil = b.build()
-    if edge_sharpness is not None or vertex_sharpness is not None:
-        n_inner = level.topology.n_edges - 2 * e
-        level.child_edge_sharpness = np.concatenate(
-            [np.repeat(np.maximum(es - 1.0, 0.0), 2), np.zeros(n_inner)])
-        level.child_vertex_sharpness = np.concatenate(
-            [np.maximum(vs - 1.0, 0.0), np.zeros(level.topology.n_verts - v)])
+    mix.pass_down(level, topo)
     return level

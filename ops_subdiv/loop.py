@@ -12,7 +12,8 @@ Loop's original choice)::
 
 Boundary edges use the two-point rule and boundary vertices the cubic B-spline
 rule along the boundary curve (as in the paper's Fig. 3), so a boundary is
-refined as a curve on its own.  Vertices in no face stay where they are.
+refined as a curve on its own.  Creased edges follow the same rules
+(:mod:`.creases`).  Vertices in no face stay where they are.
 
 Reference: C. Loop, *Smooth subdivision surfaces based on triangles*,
 Master's thesis, University of Utah, 1987.
@@ -22,6 +23,7 @@ import numpy as np
 
 from .errors import SubdivisionError, first_indices
 from .refinement import triangle_split
+from .creases import VertexMix
 from .stencils import StencilBuilder
 
 
@@ -52,32 +54,16 @@ def require_triangles(topo, scheme_name):
             "triangulate the mesh first")
 
 
-def add_boundary_curve_rule(builder, topo, rows=None):
-    """Cubic B-spline rule 1/8, 3/4, 1/8 for every boundary vertex.
-
-    Parameters
-    ----------
-    builder : StencilBuilder
-    topo : Topology
-    rows : (V,) bool, optional
-        The boundary vertices to give the rule; all of them by default.
-    """
-    on = topo.boundary_vert if rows is None else rows
-    verts = np.flatnonzero(on)
-    builder.add(verts, verts, 0.75)
-    a, b = topo.edges[topo.boundary_edge].T
-    for src, dst in ((a, b), (b, a)):
-        take = on[src]
-        builder.add(src[take], dst[take], 0.125)
-
-
-def refine(topo):
-    """One level of Loop subdivision.
+def refine(topo, edge_sharpness=None, vertex_sharpness=None):
+    """One level of Loop subdivision, with semi-sharp creases.
 
     Parameters
     ----------
     topo : Topology
         A triangle mesh (``V`` vertices, ``E`` edges).
+    edge_sharpness, vertex_sharpness : (E,), (V,) float, optional
+        Crease sharpness (see :mod:`.creases`; Hoppe et al. 1994 and
+        Biermann, Levin & Zorin 2000 for the crease rules of Loop).
 
     Returns
     -------
@@ -94,29 +80,32 @@ def refine(topo):
     level = triangle_split(topo)
     v, e = topo.n_verts, topo.n_edges
     b = StencilBuilder(v + e, v)
+    mix = VertexMix(topo, edge_sharpness, vertex_sharpness)
 
-    interior = (~topo.boundary_vert) & (topo.valence > 0)
+    # vertices: Loop's smooth mask where the rule is smooth (or a dart); the
+    # crease rule (the boundary curve rule along two sharp edges) and corners
+    cs = mix.smooth
+    smooth = cs > 0
     beta = np.zeros(v)
-    beta[interior] = loop_beta(topo.valence[interior])
-    iv = np.flatnonzero(interior)
-    b.add(iv, iv, 1.0 - topo.valence[iv] * beta[iv])
+    beta[smooth] = loop_beta(topo.valence[smooth])
+    iv = np.flatnonzero(smooth)
+    b.add(iv, iv, cs[iv] * (1.0 - topo.valence[iv] * beta[iv]))
     for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
-        take = interior[src]
-        b.add(src[take], dst[take], beta[src[take]])
-    add_boundary_curve_rule(b, topo)
-    loose = np.flatnonzero(topo.valence == 0)
-    b.add(loose, loose, 1.0)
+        take = smooth[src]
+        b.add(src[take], dst[take], cs[src[take]] * beta[src[take]])
+    mix.add_sharp_masks(b, topo)
 
+    # edge points: 3/8, 3/8, 1/8, 1/8 inside, the midpoint on boundaries and creases
     rows = v + np.arange(e)
-    inner = ~topo.boundary_edge
+    w = mix.edge_weight
     opp = topo.edge_opposite_verts()
-    b.add(rows[inner], topo.edges[inner, 0], 0.375)
-    b.add(rows[inner], topo.edges[inner, 1], 0.375)
-    b.add(rows[inner], opp[inner, 0], 0.125)
-    b.add(rows[inner], opp[inner, 1], 0.125)
-    bnd = topo.boundary_edge
-    b.add(rows[bnd], topo.edges[bnd, 0], 0.5)
-    b.add(rows[bnd], topo.edges[bnd, 1], 0.5)
+    ends = (1.0 - w) * 0.375 + w * 0.5
+    b.add(rows, topo.edges[:, 0], ends)
+    b.add(rows, topo.edges[:, 1], ends)
+    soft = w < 1.0
+    b.add(rows[soft], opp[soft, 0], (1.0 - w[soft]) * 0.125)
+    b.add(rows[soft], opp[soft, 1], (1.0 - w[soft]) * 0.125)
 
     level.stencil = b.build()
+    mix.pass_down(level, topo)
     return level

@@ -1009,9 +1009,20 @@ def test_use_creases_off_ignores_creases(addon):
     np.testing.assert_allclose(positions(obj.data), expected, atol=1e-6)
 
 
-def test_creases_with_loop_are_ignored_with_a_warning(addon, capfd):
+def test_creases_with_butterfly_are_ignored_with_a_warning(addon, capfd):
     obj = add_cube()
     obj.data.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set(
         "value", np.ones(12, np.float32))
-    run(scheme='LOOP', levels=1)
-    assert "creases are used by Catmull-Clark only" in capfd.readouterr().out
+    run(scheme='BUTTERFLY', levels=1)
+    assert "Butterfly ignores them" in capfd.readouterr().out
+
+
+def test_creases_with_loop_keep_a_creased_cube_edge_straight(addon):
+    obj = add_cube()  # Loop triangulates the quads; the cube's edges stay creased
+    obj.data.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set(
+        "value", np.ones(12, np.float32))
+    run(scheme='LOOP', levels=2)
+    p = positions(obj.data)
+    # every vertex on a cube edge (two coordinates at +-1) keeps its two coordinates
+    on_edge = (np.isclose(np.abs(p), 1.0, atol=1e-6).sum(axis=1) >= 2)
+    assert on_edge.sum() == 8 + 12 * 3  # corners and 3 new points per edge after 2 levels

@@ -1,0 +1,121 @@
+"""Semi-sharp creases: the rule of every vertex and how masks blend (DeRose,
+Kass & Truong 1998; the rules OpenSubdiv implements, shared by Catmull-Clark
+and Loop).
+
+Every edge has a sharpness ``s`` (0 = smooth; boundaries are infinitely
+sharp) and every vertex one too.  Per level:
+
+* an edge point of sharpness ``s`` is ``w`` times the midpoint plus
+  ``1 - w`` times the scheme's smooth point, ``w = min(s, 1)``;
+* a vertex follows the *smooth* rule (0 or 1 sharp edges: a dart), the
+  *crease* rule (2 sharp edges: 3/4 of itself, 1/8 of each sharp neighbour),
+  or the *corner* rule (more, or a sharp vertex: it stays);
+* where the rule changes from this level to the next, the two masks are
+  blended with the mean sharpness of what turns smooth, clamped to 1;
+* the children's sharpness is one less ("uniform" creasing).
+"""
+
+import numpy as np
+
+SMOOTH, CREASE, CORNER = 0, 1, 2
+
+
+def vertex_rules(topo, edge_sharpness, vertex_sharpness):
+    """The rule of every vertex: SMOOTH (or dart), CREASE or CORNER.
+
+    Returns
+    -------
+    (V,) int8
+    """
+    sharp = np.repeat(edge_sharpness > 0, 2)
+    count = np.bincount(topo.edges.ravel(), weights=sharp, minlength=topo.n_verts)
+    rule = np.full(topo.n_verts, SMOOTH, dtype=np.int8)
+    rule[count == 2] = CREASE
+    rule[(count > 2) | (vertex_sharpness > 0)] = CORNER
+    return rule
+
+
+class VertexMix:
+    """How much of each rule's mask every vertex takes at one level.
+
+    Parameters
+    ----------
+    topo : Topology
+    edge_sharpness : (E,) float or None
+    vertex_sharpness : (V,) float or None
+    pinned : (V,) bool, optional
+        Vertices that must stay (boundary corners with ``'PRESERVE_CORNERS'``).
+
+    Attributes
+    ----------
+    coef : (V, 3) float
+        Weight of the smooth, crease and corner masks.
+    edge_weight : (E,) float
+        ``w`` of every edge point: 1 on boundaries and full creases.
+    """
+
+    def __init__(self, topo, edge_sharpness=None, vertex_sharpness=None, pinned=None):
+        v, e = topo.n_verts, topo.n_edges
+        es = np.zeros(e) if edge_sharpness is None else np.asarray(edge_sharpness, float)
+        vs = np.zeros(v) if vertex_sharpness is None else np.asarray(vertex_sharpness, float)
+        self.edge_weight = np.where(topo.boundary_edge, 1.0, np.minimum(es, 1.0))
+        es_all = np.where(topo.boundary_edge, np.inf, es)
+        vs_all = vs.copy()
+        vs_all[topo.valence == 0] = np.inf  # loose vertices stay
+        if pinned is not None:
+            vs_all[pinned] = np.inf
+        es_next, vs_next = np.maximum(es_all - 1.0, 0.0), np.maximum(vs_all - 1.0, 0.0)
+        self.rule = vertex_rules(topo, es_all, vs_all)
+        rule_next = vertex_rules(topo, es_next, vs_next)
+        turned = (es_all > 0) & (es_next <= 0)
+        ends = topo.edges.ravel()
+        total = np.bincount(ends, weights=np.repeat(np.where(turned, es_all, 0.0), 2),
+                            minlength=v)
+        count = np.bincount(ends, weights=np.repeat(turned, 2), minlength=v)
+        vturn = (vs_all > 0) & (vs_next <= 0)
+        total += np.where(vturn, vs_all, 0.0)
+        count += vturn
+        frac = np.minimum(np.divide(total, count, out=np.zeros(v), where=count > 0), 1.0)
+        coef = np.zeros((v, 3))
+        same = self.rule == rule_next
+        idx = np.arange(v)
+        coef[idx[same], self.rule[same]] = 1.0
+        np.add.at(coef, (idx[~same], self.rule[~same]), frac[~same])
+        np.add.at(coef, (idx[~same], rule_next[~same]), 1.0 - frac[~same])
+        self.coef = coef
+        self._es_all, self._es_next = es_all, es_next
+        self._edge_sharpness, self._vertex_sharpness = edge_sharpness, vertex_sharpness
+
+    @property
+    def smooth(self):
+        """(V,) weight of the scheme's smooth vertex mask."""
+        return self.coef[:, SMOOTH]
+
+    def add_sharp_masks(self, builder, topo):
+        """Add the crease and corner parts of every vertex mask to ``builder``."""
+        cc = self.coef[:, CREASE]
+        rows = np.flatnonzero(cc > 0)
+        builder.add(rows, rows, 0.75 * cc[rows])
+        for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]),
+                         (topo.edges[:, 1], topo.edges[:, 0])):
+            # the sharp edges of the level whose rule is the crease rule
+            sharp = np.where(self.rule[src] == CREASE, self._es_all > 0, self._es_next > 0)
+            t = (cc[src] > 0) & sharp
+            builder.add(src[t], dst[t], 0.125 * cc[src[t]])
+        ck = self.coef[:, CORNER]
+        rows = np.flatnonzero(ck > 0)
+        builder.add(rows, rows, ck[rows])
+
+    def pass_down(self, level, topo):
+        """Store the children's sharpness on ``level`` (one less per level)."""
+        if self._edge_sharpness is None and self._vertex_sharpness is None:
+            return
+        es = (np.zeros(topo.n_edges) if self._edge_sharpness is None
+              else np.asarray(self._edge_sharpness, float))
+        vs = (np.zeros(topo.n_verts) if self._vertex_sharpness is None
+              else np.asarray(self._vertex_sharpness, float))
+        n_inner = level.topology.n_edges - 2 * topo.n_edges
+        level.child_edge_sharpness = np.concatenate(
+            [np.repeat(np.maximum(es - 1.0, 0.0), 2), np.zeros(n_inner)])
+        level.child_vertex_sharpness = np.concatenate(
+            [np.maximum(vs - 1.0, 0.0), np.zeros(level.topology.n_verts - topo.n_verts)])

@@ -1,0 +1,77 @@
+"""Semi-sharp creases for Loop, against hand-computed masks (Catmull-Clark's
+creases are checked against Blender's modifier in test_blender_oracle.py)."""
+
+import numpy as np
+import pytest
+
+from meshes import triangle_grid
+from subdivision_shading.ops_subdiv import subdivide
+
+# a 4 x 4 triangle grid (vertex (i, j) is j * 5 + i) with the middle row j = 2 creased
+CREASE_ROW = [(2 * 5 + i, 2 * 5 + i + 1) for i in range(4)]
+
+
+def mask(row, sharpness, vertex_sharpness=None, pairs=CREASE_ROW):
+    p, cv, fo = triangle_grid(4, 4)
+    n = p.shape[0]
+    out = np.empty(n)
+    creases = (pairs, np.full(len(pairs), sharpness), vertex_sharpness)
+    for j in range(n):
+        delta = np.zeros((n, 3))
+        delta[j, 0] = 1.0
+        out[j] = subdivide(delta, cv, fo, scheme="LOOP", levels=1,
+                           creases=creases).positions[row, 0]
+    return out
+
+
+def edge_row(a, b):
+    p, cv, fo = triangle_grid(4, 4)
+    r = subdivide(p, cv, fo, scheme="LOOP", levels=1)
+    nb = lambda v: set(r.edges[r.edges[:, 0] == v, 1]) | set(r.edges[r.edges[:, 1] == v, 0])  # noqa
+    (x,) = [x for x in nb(a) & nb(b) if x >= p.shape[0]]
+    return x
+
+
+def test_a_crease_edge_point_is_the_midpoint():
+    w = mask(edge_row(12, 13), 2.0)
+    assert w[[12, 13]] == pytest.approx([0.5, 0.5])
+    assert np.count_nonzero(np.abs(w) > 1e-12) == 2
+
+
+def test_a_half_sharp_edge_point_blends_midpoint_and_smooth_mask():
+    w = mask(edge_row(12, 13), 0.5)
+    assert w[[12, 13]] == pytest.approx([0.4375, 0.4375])  # (3/8 + 1/2) / 2
+    assert sorted(w[np.abs(w) > 1e-12])[:2] == pytest.approx([0.0625, 0.0625])  # 1/8 / 2
+
+
+def test_a_vertex_on_a_crease_takes_the_curve_rule():
+    w = mask(12, 2.0)
+    assert w[[11, 12, 13]] == pytest.approx([1 / 8, 3 / 4, 1 / 8])
+    assert np.count_nonzero(np.abs(w) > 1e-12) == 3
+
+
+def test_a_dart_keeps_the_smooth_mask():
+    w = mask(12, 2.0, pairs=[(12, 13)])  # one crease edge at vertex 12
+    assert w[12] == pytest.approx(5 / 8) and np.count_nonzero(np.abs(w) > 1e-12) == 7
+
+
+def test_a_sharp_vertex_stays_put():
+    vs = np.zeros(25)
+    vs[12] = 3.0
+    w = mask(12, 0.0, vertex_sharpness=vs)
+    assert w[12] == pytest.approx(1.0) and np.count_nonzero(np.abs(w) > 1e-12) == 1
+
+
+def test_a_crease_vertex_turning_smooth_blends_by_the_sharpness():
+    # sharpness 0.5: the crease rule now, the smooth rule next level -> half and half
+    w = mask(12, 0.5)
+    assert w[12] == pytest.approx(0.5 * 3 / 4 + 0.5 * 5 / 8)
+    assert w[11] == pytest.approx(0.5 * 1 / 8 + 0.5 * 1 / 16)
+
+
+def test_crease_sharpness_decreases_by_one_per_level():
+    p, cv, fo = triangle_grid(4, 4)
+    creases = (CREASE_ROW, np.full(4, 1.5), None)
+    r = subdivide(p, cv, fo, scheme="LOOP", levels=2, creases=creases)
+    level = r.levels[0]
+    assert np.sort(np.unique(level.child_edge_sharpness)).tolist() == [0.0, 0.5]
