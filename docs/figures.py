@@ -202,6 +202,57 @@ def fig_reflection_lines():
     return rows
 
 
+def fig_hard_surface():
+    """Hard-surface meshes: creases shape a cube; sharp edges keep a creased rim hard."""
+    import numpy as np
+    new_scene()
+    mat = S.glossy_material(color=(0.6, 0.62, 0.66), roughness=0.2)
+    target = (0, 0, 0)
+    cam = S.camera(target=target, direction=(0.9, -1, 0.7), distance=5.2)
+    S.studio_lights(cam, target)
+
+    def cube(name, top, sides):
+        bpy.ops.mesh.primitive_cube_add()
+        obj = bpy.context.object
+        obj.name = name
+        obj.data.materials.append(mat)
+        mesh = obj.data
+        edges = np.empty(len(mesh.edges) * 2, np.int32)
+        mesh.attributes[".edge_verts"].data.foreach_get("value", edges)
+        z = np.array([v.co.z for v in mesh.vertices])[edges.reshape(-1, 2)]
+        crease = np.where(np.isclose(z[:, 0], z[:, 1], atol=1e-5), top, sides).astype(np.float32)
+        mesh.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set("value", crease)
+        S.normalize_object(obj, 1.7)
+        return S.subdivision_shading(obj, scheme='CATMULL_CLARK', levels=3)
+
+    smooth = cube("cube_smooth", 0.0, 0.0)
+    creased = cube("cube_creased", 1.0, 0.5)
+    row = render_row(cam, [(smooth, "cube, no creases"),
+                           (creased, "creases: rims 1.0, sides 0.5")])
+
+    # a cylinder whose cap rims are creased (so the geometry has hard rims) and
+    # marked sharp: without sharp edges the subdivided normals round the rims off
+    cylinders = []
+    for use, what in ((False, "creased rims, sharp edges off"), (True, "creased rims, sharp edges on")):
+        bpy.ops.mesh.primitive_cylinder_add(vertices=12, rotation=(0.35, 0, 0.3))
+        obj = bpy.context.object
+        obj.name = f"cylinder_{use}"
+        obj.data.materials.append(mat)
+        mesh = obj.data
+        edges = np.empty(len(mesh.edges) * 2, np.int32)
+        mesh.attributes[".edge_verts"].data.foreach_get("value", edges)
+        z = np.array([v.co.z for v in mesh.vertices])[edges.reshape(-1, 2)]
+        rim = np.isclose(z[:, 0], z[:, 1], atol=1e-5)
+        mesh.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set(
+            "value", rim.astype(np.float32))
+        mesh.attributes.new("sharp_edge", 'BOOLEAN', 'EDGE').data.foreach_set("value", rim)
+        S.normalize_object(obj, 1.7)
+        S.subdivision_shading(obj, scheme='CATMULL_CLARK', levels=3, use_sharp_edges=use)
+        cylinders.append((obj, what))
+    row += render_row(cam, cylinders)
+    return [row]
+
+
 FIGURES = {
     "fig1": ("fig1_loop_butterfly.png", fig1_character),
     "fig2": ("fig2_cylinder.png", fig2_cylinder),
@@ -211,6 +262,7 @@ FIGURES = {
     "fig6": ("fig6_exaggerated.png", fig6_exaggerated),
     "fig8": ("fig8_flat_geometry.png", fig8_flat),
     "reflection": ("reflection_lines.png", fig_reflection_lines),
+    "hard": ("hard_surface.png", fig_hard_surface),
 }
 
 
