@@ -302,9 +302,6 @@ def compute_job(job, settings, props, messages):
     mesh_input = mesh_io.read_mesh(mesh, triangles_only=settings.scheme in TRIANGLE_SCHEMES,
                                    obj=obj, use_sharp_edges=props.use_sharp_edges,
                                    use_creases=props.use_creases)
-    if mesh_input.creases is not None and settings.scheme == 'BUTTERFLY':
-        messages.append(('WARNING', object_message(
-            obj.name, "creases are used by Catmull-Clark and Loop; Butterfly ignores them")))
     if mesh_input.n_triangulated:
         messages.append(('INFO', triangulation_message(
             obj.name, mesh_input.n_triangulated, settings.scheme)))

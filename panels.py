@@ -27,9 +27,7 @@ def draw_settings(layout, props):
     row = col.row()
     row.active = props.scheme == 'CATMULL_CLARK'
     row.prop(props, "uv_smooth")
-    row = col.row()
-    row.active = props.scheme != 'BUTTERFLY'
-    row.prop(props, "use_creases")
+    col.prop(props, "use_creases")
     col.prop(props, "use_sharp_edges")
 
     col = layout.column(heading="Normals")

@@ -230,7 +230,7 @@ class SettingsMixin:
         name="Use Creases",
         description=(
             "Use the mesh's edge and vertex creases as semi-sharp creases "
-            "(Catmull-Clark, as the Subdivision Surface modifier does, and Loop)"
+            "(Catmull-Clark as the Subdivision Surface modifier does; Loop and Butterfly too)"
         ),
         default=True,
         options=_OPTIONS,

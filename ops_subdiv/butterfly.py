@@ -46,6 +46,7 @@ for meshes with arbitrary topology*, SIGGRAPH 1996.
 import numpy as np
 
 from .errors import SubdivisionError, first_indices
+from .creases import VertexMix
 from .loop import require_triangles
 from .refinement import triangle_split
 from .stencils import StencilBuilder
@@ -74,24 +75,68 @@ def extraordinary_weights(valence):
     return (0.25 + np.cos(2 * np.pi * j / k) + 0.5 * np.cos(4 * np.pi * j / k)) / k
 
 
-def _add_wings(b, topo, rows, half):
+def _add_wings(b, topo, rows, half, hard, scale):
     """The four -1/16 wing terms of an 8-point stencil, reflecting missing wings.
 
     For half-edge ``h`` = (a -> b) in triangle (a, b, c) the wings lie across
-    (b, c) and (c, a).
+    (b, c) and (c, a); across a boundary or a crease (``hard``) the wing is
+    the reflection ``p + q - r``.
     """
     cv, nxt, prv, twin = topo.corner_verts, topo.corner_next, topo.corner_prev, topo.corner_twin
     for side in (nxt[half], prv[half]):
         far = twin[side]
-        ok = far >= 0
-        b.add(rows[ok], cv[prv[far[ok]]], -1.0 / 16.0)
+        ok = (far >= 0) & ~hard[topo.corner_edge[side]]
+        b.add(rows[ok], cv[prv[far[ok]]], -scale[ok] / 16.0)
         # missing wing across the boundary edge (p, q) of triangle (p, q, r):
         # w = p + q - r, with r the vertex of the triangle off that edge
         miss = ~ok
         p, q, r = cv[side[miss]], cv[nxt[side[miss]]], cv[prv[side[miss]]]
-        b.add(rows[miss], p, -1.0 / 16.0)
-        b.add(rows[miss], q, -1.0 / 16.0)
-        b.add(rows[miss], r, 1.0 / 16.0)
+        b.add(rows[miss], p, -scale[miss] / 16.0)
+        b.add(rows[miss], q, -scale[miss] / 16.0)
+        b.add(rows[miss], r, scale[miss] / 16.0)
+
+
+def _chain_neighbours(topo, hard):
+    """For every vertex on exactly two hard edges (boundaries, creases), their far ends.
+
+    Returns
+    -------
+    count : (V,) int
+    first, second : (V,) int
+        The two neighbours along the chain (-1 where ``count != 2``).
+    """
+    a, c = topo.edges[hard, 0], topo.edges[hard, 1]
+    src, dst = np.concatenate([a, c]), np.concatenate([c, a])
+    order = np.argsort(src, kind="stable")
+    src, dst = src[order], dst[order]
+    count = np.bincount(src, minlength=topo.n_verts)
+    start = np.searchsorted(src, np.arange(topo.n_verts))
+    two = count == 2
+    first = np.full(topo.n_verts, -1, dtype=INDEX)
+    second = np.full(topo.n_verts, -1, dtype=INDEX)
+    first[two] = dst[start[two]]
+    second[two] = dst[start[two] + 1]
+    return count, first, second
+
+
+def _add_four_point(b, topo, rows, edges, hard, scale):
+    """The 4-point curve rule -1/16, 9/16, 9/16, -1/16 along hard edges (a, b).
+
+    The outer points are each end's other hard neighbour; an end that is not
+    on exactly two hard edges (a chain's end, a corner) is extrapolated
+    linearly (2a - b), which keeps the rule affine.
+    """
+    count, first, second = _chain_neighbours(topo, hard)
+    for near, far in ((edges[:, 0], edges[:, 1]), (edges[:, 1], edges[:, 0])):
+        on_chain = count[near] == 2
+        other = np.where(first[near] == far, second[near], first[near])
+        b.add(rows, near, 9.0 / 16.0 * scale)
+        t = on_chain
+        b.add(rows[t], other[t], -1.0 / 16.0 * scale[t])
+        # extrapolated outer point 2 near - far
+        x = ~on_chain
+        b.add(rows[x], near[x], -2.0 / 16.0 * scale[x])
+        b.add(rows[x], far[x], 1.0 / 16.0 * scale[x])
 
 
 def _add_extraordinary(b, topo, rows, starts, scale):
@@ -120,13 +165,19 @@ def _add_extraordinary(b, topo, rows, starts, scale):
                 f"{first_indices(np.unique(bad))} form more than one fan")
 
 
-def refine(topo):
+def refine(topo, edge_sharpness=None, vertex_sharpness=None):
     """One level of modified Butterfly subdivision.
 
     Parameters
     ----------
     topo : Topology
         A triangle mesh (``V`` vertices, ``E`` edges).
+    edge_sharpness, vertex_sharpness : (E,), (V,) float, optional
+        Creases (:mod:`.creases`).  An edge of sharpness >= 1 is refined like
+        a boundary (the 4-point rule along its crease chain) and wings are
+        reflected across it; a fractional edge blends the 4-point and the
+        smooth point by its sharpness.  Butterfly interpolates, so vertex
+        sharpness changes nothing.
 
     Returns
     -------
@@ -147,34 +198,32 @@ def refine(topo):
     b.add(np.arange(v), np.arange(v), 1.0)
     rows = v + np.arange(e, dtype=INDEX)
     cv = topo.corner_verts
+    es = np.zeros(e) if edge_sharpness is None else np.asarray(edge_sharpness, dtype=np.float64)
+    hard = topo.boundary_edge | (es >= 1.0)
+    w = np.where(topo.boundary_edge, 1.0, np.minimum(es, 1.0))
 
-    # boundary edges: 4-point rule along the boundary
-    bnd = np.flatnonzero(topo.boundary_edge)
-    h = topo.edge_corners[bnd, 0]  # the boundary half-edge a -> b
-    a, bb = cv[h], cv[topo.corner_next[h]]
-    bnext = np.full(v, -1, dtype=INDEX)
-    bprev = np.full(v, -1, dtype=INDEX)
-    bnext[a], bprev[bb] = bb, a
-    b.add(rows[bnd], a, 9.0 / 16.0)
-    b.add(rows[bnd], bb, 9.0 / 16.0)
-    b.add(rows[bnd], bprev[a], -1.0 / 16.0)
-    b.add(rows[bnd], bnext[bb], -1.0 / 16.0)
+    # boundary and crease edges: the 4-point rule along their chain
+    crease = np.flatnonzero(w > 0)
+    _add_four_point(b, topo, rows[crease], topo.edges[crease], hard, w[crease])
 
-    # interior edges
-    inner = np.flatnonzero(~topo.boundary_edge)
+    # smooth (and partly sharp) interior edges
+    inner = np.flatnonzero(w < 1.0)
+    keep = 1.0 - w[inner]
     h0, h1 = topo.edge_corners[inner, 0], topo.edge_corners[inner, 1]
-    extra = (~topo.boundary_vert) & (topo.valence != 6)
+    hard_count = np.bincount(topo.edges[hard].ravel(), minlength=v)
+    extra = (hard_count == 0) & (topo.valence != 6)
     x0, x1 = extra[cv[h0]], extra[cv[h1]]
     regular = ~(x0 | x1)
     r = rows[inner[regular]]
     for h in (h0[regular], h1[regular]):
-        b.add(r, cv[h], 0.5)
-        b.add(r, cv[topo.corner_prev[h]], 0.125)
-        _add_wings(b, topo, r, h)
+        b.add(r, cv[h], 0.5 * keep[regular])
+        b.add(r, cv[topo.corner_prev[h]], 0.125 * keep[regular])
+        _add_wings(b, topo, r, h, hard, keep[regular])
     both = x0 & x1
     for x, hh in ((x0, h0), (x1, h1)):
-        scale = np.where(both[x], 0.5, 1.0)
+        scale = np.where(both[x], 0.5, 1.0) * keep[x]
         _add_extraordinary(b, topo, rows[inner[x]], hh[x], scale)
 
     level.stencil = b.build()
+    VertexMix(topo, edge_sharpness, vertex_sharpness).pass_down(level, topo)
     return level

@@ -218,7 +218,7 @@ class SubdivisionResult:
 
 _REFINE = {
     "LOOP": lambda topo, s, es=None, vs=None: loop.refine(topo, es, vs),
-    "BUTTERFLY": lambda topo, s, es=None, vs=None: butterfly.refine(topo),
+    "BUTTERFLY": lambda topo, s, es=None, vs=None: butterfly.refine(topo, es, vs),
     "CATMULL_CLARK": lambda topo, s, es=None, vs=None: catmull_clark.refine(
         topo, s.boundary_smooth, es, vs),
 }
@@ -634,7 +634,7 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
         crease edges, their sharpness (S,), and a sharpness per vertex (V,)
         or None, in OpenSubdiv's units (an edge of sharpness s stays a crease
         for s levels; Blender's crease c in [0, 1] is ``10 c**2``).
-        Catmull-Clark and Loop; Butterfly ignores them.
+        All three schemes (Butterfly: see :func:`.butterfly.refine`).
     plan : Plan, optional
         A plan built earlier (e.g. ``previous_result.plan``); it is used when
         it was built for the same faces, sharp edges, creases, scheme, levels

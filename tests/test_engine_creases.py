@@ -75,3 +75,40 @@ def test_crease_sharpness_decreases_by_one_per_level():
     r = subdivide(p, cv, fo, scheme="LOOP", levels=2, creases=creases)
     level = r.levels[0]
     assert np.sort(np.unique(level.child_edge_sharpness)).tolist() == [0.0, 0.5]
+
+
+def butterfly_mask(row, sharpness, pairs=CREASE_ROW):
+    p, cv, fo = triangle_grid(4, 4)
+    n = p.shape[0]
+    out = np.empty(n)
+    for j in range(n):
+        delta = np.zeros((n, 3))
+        delta[j, 0] = 1.0
+        out[j] = subdivide(delta, cv, fo, scheme="BUTTERFLY", levels=1,
+                           creases=(pairs, np.full(len(pairs), sharpness), None)).positions[row, 0]
+    return out
+
+
+def test_a_butterfly_crease_edge_takes_the_4_point_rule_along_the_crease():
+    w = butterfly_mask(edge_row(12, 13), 2.0)
+    assert w[[11, 12, 13, 14]] == pytest.approx([-1 / 16, 9 / 16, 9 / 16, -1 / 16])
+    assert np.count_nonzero(np.abs(w) > 1e-12) == 4
+
+
+def test_a_butterfly_crease_end_is_extrapolated():
+    w = butterfly_mask(edge_row(10, 11), 2.0)  # vertex 10 ends the crease row on the border
+    assert w.sum() == pytest.approx(1.0)
+    assert w[[10, 11, 12]] == pytest.approx([7 / 16, 10 / 16, -1 / 16])
+
+
+@pytest.mark.parametrize("scheme", ["LOOP", "BUTTERFLY", "CATMULL_CLARK"])
+def test_creased_planes_stay_planar_and_butterfly_still_interpolates(scheme):
+    from meshes import quad_grid
+    p, cv, fo = triangle_grid(4, 4) if scheme != "CATMULL_CLARK" else quad_grid(4, 4)
+    p[:, 2] = 0.5 * p[:, 0] - 0.25 * p[:, 1]
+    creases = (CREASE_ROW, np.array([2.0, 0.5, 1.0, 0.3]), None)
+    r = subdivide(p, cv, fo, scheme=scheme, levels=2, creases=creases)
+    q = r.positions
+    assert np.allclose(q[:, 2], 0.5 * q[:, 0] - 0.25 * q[:, 1], atol=1e-12)
+    if scheme == "BUTTERFLY":
+        assert np.array_equal(q[: p.shape[0]], p)

@@ -1009,12 +1009,15 @@ def test_use_creases_off_ignores_creases(addon):
     np.testing.assert_allclose(positions(obj.data), expected, atol=1e-6)
 
 
-def test_creases_with_butterfly_are_ignored_with_a_warning(addon, capfd):
+def test_creases_with_butterfly_follow_the_crease_chains(addon):
     obj = add_cube()
     obj.data.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set(
         "value", np.ones(12, np.float32))
-    run(scheme='BUTTERFLY', levels=1)
-    assert "Butterfly ignores them" in capfd.readouterr().out
+    run(scheme='BUTTERFLY', levels=2)
+    p = positions(obj.data)
+    # the 4-point rule along the cube's (straight) creased edges keeps them straight
+    on_edge = (np.isclose(np.abs(p), 1.0, atol=1e-6).sum(axis=1) >= 2)
+    assert on_edge.sum() == 8 + 12 * 3
 
 
 def test_creases_with_loop_keep_a_creased_cube_edge_straight(addon):
