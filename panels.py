@@ -25,7 +25,7 @@ def draw_settings(layout, props):
     row.active = props.scheme == 'CATMULL_CLARK'
     row.prop(props, "boundary_smooth")
     row = col.row()
-    row.active = props.scheme == 'CATMULL_CLARK'
+    row.active = props.scheme != 'BUTTERFLY'
     row.prop(props, "uv_smooth")
     col.prop(props, "use_creases")
     col.prop(props, "use_sharp_edges")

@@ -84,7 +84,7 @@ BOUNDARY_SMOOTH_ITEMS = (
 UV_SMOOTH_ITEMS = (
     ('PRESERVE_BOUNDARIES', "Keep Boundaries",
      "UVs are smoothed like the surface inside each UV island, boundaries and seams stay "
-     "straight (Catmull-Clark; Blender's default)"),
+     "straight (Blender's default; Catmull-Clark and Loop)"),
     ('NONE', "None", "UVs are interpolated linearly inside each coarse face"),
 )
 

@@ -9,8 +9,8 @@ modifier's names:
 * ``'NONE'``: linear interpolation inside every coarse face (the corner
   stencils of :mod:`.refinement`);
 * ``'PRESERVE_BOUNDARIES'`` (Blender's default; OpenSubdiv's "linear
-  boundaries"): Catmull-Clark masks inside each UV island, linear along its
-  boundaries.  In the islands' interior, face points are centroids, edge
+  boundaries"): the scheme's masks (Catmull-Clark, or Loop) inside each UV
+  island, linear along its boundaries.  In the islands' interior, face points are centroids, edge
   points take 1/4 of both ends and of both face points, and vertex points
   take ``(n - 2)/n`` of themselves plus ``1/n^2`` of every neighbour and
   face point.  On seams and mesh boundaries, edge points are midpoints (one
@@ -72,15 +72,9 @@ def smooth_level(topo, ids, values):
     size = topo.face_sizes[:, None].astype(np.float64)
     centroid = np.add.reduceat(val, topo.face_offsets[:-1], axis=0) / size
 
-    # a half-edge is smooth when it has a twin carrying the same values at both ends
-    has = twin >= 0
-    smooth = np.zeros(topo.n_corners, dtype=bool)
-    t = twin[has]
-    smooth[has] = (ids[has] == ids[nxt[t]]) & (ids[nxt[has]] == ids[t])
-    # a vertex touched by a seam or a boundary keeps its value
-    rough_vert = np.zeros(topo.n_verts, dtype=bool)
-    rough_vert[topo.corner_verts[~smooth]] = True
-    rough_vert[topo.corner_verts[nxt[~smooth]]] = True
+    # smooth half-edges carry the same values on both sides; a vertex touched by
+    # a seam or a boundary keeps its value
+    smooth, rough_vert = _smooth_half_edges(topo, ids)
 
     # vertex points (one per parent face-varying vertex)
     n_ids = values.shape[0]
@@ -116,6 +110,70 @@ def smooth_level(topo, ids, values):
     return child.ravel(), np.concatenate([vert_val, edge_val, centroid])
 
 
+def smooth_level_triangles(topo, ids, values):
+    """One Loop level of face-varying values with linear boundaries.
+
+    Inside an island, vertices take Loop's ``(1 - K beta)`` and ``beta`` mask
+    and edge points 3/8, 3/8, 1/8, 1/8; on seams and boundaries, edge points
+    are midpoints (one per side) and vertices keep their value.
+
+    Parameters and returns as :func:`smooth_level`, for a triangle mesh and
+    the child numbering of :func:`.refinement.triangle_split`.
+    """
+    from .loop import loop_beta
+
+    n_c = topo.n_corners
+    nxt, prv, twin = topo.corner_next, topo.corner_prev, topo.corner_twin
+    val = values[ids]
+    smooth, rough_vert = _smooth_half_edges(topo, ids)
+
+    n_ids = values.shape[0]
+    vert_val = values.copy()
+    inner = ~rough_vert[topo.corner_verts]
+    k = topo.valence[topo.corner_verts]
+    beta = np.zeros(n_c)
+    beta[inner] = loop_beta(k[inner])
+    sums = np.zeros_like(values)
+    for j in range(values.shape[1]):
+        sums[:, j] = np.bincount(ids[inner], weights=(beta * val[nxt][:, j])[inner],
+                                 minlength=n_ids)
+    first = _first_corner(ids, n_ids)
+    present = np.zeros(n_ids, dtype=bool)
+    present[ids[inner]] = True
+    done = np.flatnonzero(present)
+    kb = (topo.valence[topo.corner_verts[first[done]]]
+          * loop_beta(topo.valence[topo.corner_verts[first[done]]]))
+    vert_val[done] = (1.0 - kb)[:, None] * values[done] + sums[done]
+
+    edge_val = 0.5 * (val + val[nxt])
+    s = np.flatnonzero(smooth)
+    edge_val[s] = 0.375 * (val[s] + val[nxt[s]]) + 0.125 * (val[prv[s]] + val[prv[twin[s]]])
+    slot = np.arange(n_c, dtype=INDEX)
+    slot[s] = topo.edge_corners[topo.corner_edge[s], 0]
+
+    c = np.arange(n_c, dtype=INDEX).reshape(-1, 3)
+    child = np.empty((c.shape[0], 4, 3), dtype=INDEX)
+    child[:, :3, 0] = ids[c]
+    child[:, :3, 1] = n_ids + slot[c]
+    child[:, :3, 2] = n_ids + slot[prv[c]]
+    child[:, 3, :] = n_ids + slot[c]
+    return child.ravel(), np.concatenate([vert_val, edge_val])
+
+
+def _smooth_half_edges(topo, ids):
+    """Half-edges whose twin carries the same values at both ends, and the
+    vertices touched by a seam or a boundary."""
+    nxt, twin = topo.corner_next, topo.corner_twin
+    has = twin >= 0
+    smooth = np.zeros(topo.n_corners, dtype=bool)
+    t = twin[has]
+    smooth[has] = (ids[has] == ids[nxt[t]]) & (ids[nxt[has]] == ids[t])
+    rough_vert = np.zeros(topo.n_verts, dtype=bool)
+    rough_vert[topo.corner_verts[~smooth]] = True
+    rough_vert[topo.corner_verts[nxt[~smooth]]] = True
+    return smooth, rough_vert
+
+
 def _first_corner(ids, n):
     """One corner of every face-varying vertex."""
     out = np.zeros(n, dtype=INDEX)
@@ -124,8 +182,8 @@ def _first_corner(ids, n):
 
 
 def smooth_corners(plan, corner_values):
-    """Carry per-corner values through every level of a Catmull-Clark plan with
-    ``'PRESERVE_BOUNDARIES'``.
+    """Carry per-corner values through every level of a Catmull-Clark or Loop
+    plan with ``'PRESERVE_BOUNDARIES'``.
 
     Parameters
     ----------
@@ -145,7 +203,8 @@ def smooth_corners(plan, corner_values):
     ids, first = fvar_ids(topo.corner_verts, v)
     values = v[first]
     for level in plan.levels:
-        ids, values = smooth_level(topo, ids, values)
+        step = smooth_level if level.split == "QUADS" else smooth_level_triangles
+        ids, values = step(topo, ids, values)
         topo = level.topology
     out = values[ids]
     return out[:, 0] if squeeze else out

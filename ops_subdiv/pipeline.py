@@ -109,10 +109,9 @@ class SubdivisionResult:
         values : (C_in,) or (C_in, k) array, one row per input corner
         uv_smooth : {'NONE', 'PRESERVE_BOUNDARIES'}
             ``'NONE'``: linear inside each coarse face.  ``'PRESERVE_BOUNDARIES'``
-            (Catmull-Clark only; Blender's default for UV maps): Catmull-Clark
-            masks inside each UV island, linear along seams and boundaries
-            (:mod:`.facevarying`).  The triangle schemes always interpolate
-            linearly.
+            (Blender's default for UV maps): the scheme's masks inside each UV
+            island, linear along seams and boundaries (:mod:`.facevarying`;
+            Catmull-Clark and Loop; Butterfly always interpolates linearly).
 
         Returns
         -------
@@ -125,7 +124,7 @@ class SubdivisionResult:
         key = (uv_smooth, values.shape, values.dtype.str, values.tobytes())
         if key in self.corner_cache:  # e.g. a reblended result's UV maps
             return self.corner_cache[key]
-        if uv_smooth == "PRESERVE_BOUNDARIES" and self.settings.scheme == "CATMULL_CLARK":
+        if uv_smooth == "PRESERVE_BOUNDARIES" and self.settings.scheme != "BUTTERFLY":
             out = smooth_corners(self.plan, values)
         else:
             out = self.plan.per_corner(values)

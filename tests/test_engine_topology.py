@@ -58,3 +58,26 @@ def test_direct_corner_formulas_equal_the_corner_table(refine, name):
     level = refine(Topology(p.shape[0], cv, fo))
     uv = np.random.default_rng(3).random((cv.size, 2))
     assert np.allclose(level.carry_corners(uv), level.corners.apply(uv), atol=1e-12)
+
+
+@pytest.mark.parametrize("scheme, mesh", [("LOOP", "icosahedron"), ("CATMULL_CLARK", "cube")])
+def test_uvs_without_seams_on_a_closed_mesh_follow_the_vertex_stencils(scheme, mesh):
+    # one island, no boundary: 'PRESERVE_BOUNDARIES' smooths like the positions
+    import meshes
+    from subdivision_shading.ops_subdiv import subdivide
+    p, cv, fo = getattr(meshes, mesh)()
+    per_vertex = np.random.default_rng(5).random((p.shape[0], 2))
+    r = subdivide(p, cv, fo, scheme=scheme, levels=2)
+    got = r.interpolate_corners(per_vertex[cv], "PRESERVE_BOUNDARIES")
+    expected = r.interpolate_vertices(per_vertex, "SUBDIVISION")[r.corner_verts]
+    assert np.allclose(got, expected, atol=1e-12)
+
+
+def test_loop_uv_seams_stay_linear():
+    import meshes
+    from subdivision_shading.ops_subdiv import subdivide
+    p, cv, fo = meshes.triangle_grid(3, 3)
+    uv = np.random.default_rng(6).random((cv.size, 2))  # every corner its own value: all seams
+    r = subdivide(p, cv, fo, scheme="LOOP", levels=2)
+    assert np.allclose(r.interpolate_corners(uv, "PRESERVE_BOUNDARIES"),
+                       r.interpolate_corners(uv, "NONE"), atol=1e-12)
