@@ -1,7 +1,8 @@
 """Re-make the paper's figures from our own Cycles renders: docs/images/fig*.png.
 
 Alexa & Boubekeur, *Subdivision Shading* (2008), figures 1-6 and 8, plus
-reflection lines around a valence-3 and a valence-8 vertex.  Every figure is
+reflection lines around a valence-3 and a valence-8 vertex, and a hard-surface
+figure (creases and sharp edges).  Every figure is
 rendered with Cycles on the CPU (fixed seed, the same sample count and
 denoising for every panel, Standard view transform), one panel at a time,
 and the panels are stitched side by side.  At the end the smoothness table
@@ -202,6 +203,20 @@ def fig_reflection_lines():
     return rows
 
 
+def primitive_with_flat_edges(kind, name, material, **kw):
+    """A new primitive, and which of its edges are horizontal (rims and rings)."""
+    import numpy as np
+    getattr(bpy.ops.mesh, f"primitive_{kind}_add")(**kw)
+    obj = bpy.context.object
+    obj.name = name
+    obj.data.materials.append(material)
+    mesh = obj.data
+    edges = np.empty(len(mesh.edges) * 2, np.int32)
+    mesh.attributes[".edge_verts"].data.foreach_get("value", edges)
+    z = np.array([v.co.z for v in mesh.vertices])[edges.reshape(-1, 2)]
+    return obj, np.isclose(z[:, 0], z[:, 1], atol=1e-5)
+
+
 def fig_hard_surface():
     """Hard-surface meshes: creases shape a cube; sharp edges keep a creased rim hard."""
     import numpy as np
@@ -211,45 +226,28 @@ def fig_hard_surface():
     cam = S.camera(target=target, direction=(0.9, -1, 0.7), distance=5.2)
     S.studio_lights(cam, target)
 
-    def cube(name, top, sides):
-        bpy.ops.mesh.primitive_cube_add()
-        obj = bpy.context.object
-        obj.name = name
-        obj.data.materials.append(mat)
+    def creased(obj, crease, sharp=None, **settings):
         mesh = obj.data
-        edges = np.empty(len(mesh.edges) * 2, np.int32)
-        mesh.attributes[".edge_verts"].data.foreach_get("value", edges)
-        z = np.array([v.co.z for v in mesh.vertices])[edges.reshape(-1, 2)]
-        crease = np.where(np.isclose(z[:, 0], z[:, 1], atol=1e-5), top, sides).astype(np.float32)
-        mesh.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set("value", crease)
+        mesh.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set(
+            "value", crease.astype(np.float32))
+        if sharp is not None:
+            mesh.attributes.new("sharp_edge", 'BOOLEAN', 'EDGE').data.foreach_set("value", sharp)
         S.normalize_object(obj, 1.7)
-        return S.subdivision_shading(obj, scheme='CATMULL_CLARK', levels=3)
+        return S.subdivision_shading(obj, scheme='CATMULL_CLARK', levels=3, **settings)
 
-    smooth = cube("cube_smooth", 0.0, 0.0)
-    creased = cube("cube_creased", 1.0, 0.5)
-    row = render_row(cam, [(smooth, "cube, no creases"),
-                           (creased, "creases: rims 1.0, sides 0.5")])
-
+    pairs = []
+    for name, top, sides, what in (("cube_smooth", 0.0, 0.0, "cube, no creases"),
+                                   ("cube_creased", 1.0, 0.5, "creases: rims 1.0, sides 0.5")):
+        obj, flat = primitive_with_flat_edges("cube", name, mat)
+        pairs.append((creased(obj, np.where(flat, top, sides)), what))
     # a cylinder whose cap rims are creased (so the geometry has hard rims) and
     # marked sharp: without sharp edges the subdivided normals round the rims off
-    cylinders = []
-    for use, what in ((False, "creased rims, sharp edges off"), (True, "creased rims, sharp edges on")):
-        bpy.ops.mesh.primitive_cylinder_add(vertices=12, rotation=(0.35, 0, 0.3))
-        obj = bpy.context.object
-        obj.name = f"cylinder_{use}"
-        obj.data.materials.append(mat)
-        mesh = obj.data
-        edges = np.empty(len(mesh.edges) * 2, np.int32)
-        mesh.attributes[".edge_verts"].data.foreach_get("value", edges)
-        z = np.array([v.co.z for v in mesh.vertices])[edges.reshape(-1, 2)]
-        rim = np.isclose(z[:, 0], z[:, 1], atol=1e-5)
-        mesh.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set(
-            "value", rim.astype(np.float32))
-        mesh.attributes.new("sharp_edge", 'BOOLEAN', 'EDGE').data.foreach_set("value", rim)
-        S.normalize_object(obj, 1.7)
-        S.subdivision_shading(obj, scheme='CATMULL_CLARK', levels=3, use_sharp_edges=use)
-        cylinders.append((obj, what))
-    row += render_row(cam, cylinders)
+    for use, what in ((False, "creased rims, sharp edges off"),
+                      (True, "creased rims, sharp edges on")):
+        obj, rim = primitive_with_flat_edges("cylinder", f"cylinder_{use}", mat, vertices=12,
+                                             rotation=(0.35, 0, 0.3))
+        pairs.append((creased(obj, rim * 1.0, rim, use_sharp_edges=use), what))
+    row = render_row(cam, pairs)
     return [row]
 
 
