@@ -94,8 +94,6 @@ class SubdivisionResult:
     warnings: list = field(default_factory=list)
     corner_normals: np.ndarray = None
     sharp_edges: np.ndarray = None
-    #: interpolated corner data by input, shared with reblended copies of the result
-    corner_cache: dict = field(default_factory=dict, repr=False)
 
     @property
     def n_faces(self):
@@ -122,15 +120,18 @@ class SubdivisionResult:
                 f"uv_smooth must be one of {', '.join(UV_SMOOTH)}; got {uv_smooth!r}")
         values = np.asarray(values)
         key = (uv_smooth, values.shape, values.dtype.str, values.tobytes())
-        if key in self.corner_cache:  # e.g. a reblended result's UV maps
-            return self.corner_cache[key]
+        cache = self.plan.corner_cache  # corner data depends on the faces only, not positions
+        if key in cache:  # a redo, or a deformed cage with the same UVs
+            return cache[key]
         if uv_smooth == "PRESERVE_BOUNDARIES" and self.settings.scheme != "BUTTERFLY":
             out = smooth_corners(self.plan, values)
         else:
             out = self.plan.per_corner(values)
             for level in self.levels:
                 out = level.carry_corners(out)
-        self.corner_cache[key] = out
+        while len(cache) >= 4:  # a few UV maps; drop the oldest
+            cache.pop(next(iter(cache)))
+        cache[key] = out
         return out
 
     def finish(self, surface_normals=None):
@@ -327,6 +328,8 @@ class Plan:
                  creases=None):
         self.key = plan_key(settings)
         self.input_creases = _as_creases(creases, n_verts)
+        #: interpolated corner data (UV maps) by input, reused by every result of the plan
+        self.corner_cache = {}
         self.input_sharp = (None if sharp_edges is None
                             else np.array(sharp_edges, dtype=INDEX).reshape(-1, 2))
         self.n_input_verts = int(n_verts)
