@@ -131,13 +131,19 @@ def read_topology(mesh):
     return positions.reshape(n_verts, 3), corner_verts, face_offsets
 
 
-def read_sharp_edges(mesh):
+def read_sharp_edges(mesh, face_offsets):
     """The mesh's sharp edges as vertex pairs, or None if it has none.
 
     Edges marked sharp always count.  Faces shaded flat count (all their edges
     become sharp) only when some faces are smooth: a mesh that is flat
     everywhere is in Blender's default state for new primitives, not marked
     by an artist, and is subdivided smooth.
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+    face_offsets : (F + 1,) int
+        The mesh's face offsets (already read by :func:`read_topology`).
 
     Returns
     -------
@@ -155,10 +161,9 @@ def read_sharp_edges(mesh):
         flat = np.zeros(len(mesh.polygons), dtype=bool)
         face_attr.data.foreach_get("value", flat)
         if flat.any() and not flat.all():
-            _, _, offsets = read_topology(mesh)
             corner_edge = _get(mesh.attributes[CORNER_EDGE].data, "value", len(mesh.loops), 1,
                                np.int32)
-            sharp[corner_edge[np.repeat(flat, np.diff(offsets))]] = True
+            sharp[corner_edge[np.repeat(flat, np.diff(face_offsets))]] = True
     if not sharp.any():
         return None
     verts = _get(mesh.attributes[EDGE_VERTS].data, "value", n_edges, 2, np.int32)
@@ -320,7 +325,7 @@ def read_mesh(mesh, triangles_only, obj=None, use_sharp_edges=False, use_creases
         attributes=attributes.read_attributes(mesh, skip_attributes(mesh)),
         shape_keys=attributes.read_shape_keys(mesh),
         vertex_groups=attributes.read_vertex_groups(obj, mesh, read_vertex_groups),
-        sharp_edges=read_sharp_edges(mesh) if use_sharp_edges else None,
+        sharp_edges=read_sharp_edges(mesh, face_offsets) if use_sharp_edges else None,
         creases=read_creases(mesh) if use_creases else None,
     )
     if triangles_only and np.any(np.diff(face_offsets) > 3):

@@ -63,7 +63,8 @@ def _faces_of(face_offsets):
     return sizes, np.repeat(np.arange(sizes.size, dtype=INDEX), sizes)
 
 
-def _next_corner(face_offsets, sizes, corner_face):
+def _next_corner(face_offsets, sizes):
+    """Next corner in the same face (faces may be empty while cleaning)."""
     n = int(face_offsets[-1])
     nxt = np.arange(1, n + 1, dtype=INDEX)
     last = face_offsets[1:] - 1
@@ -98,7 +99,7 @@ def _drop_faces(cv, fo, drop):
 def _merge_repeats(cv, fo, warnings):
     """Merge runs of the same vertex inside a face (a face of one vertex keeps none)."""
     sizes, cf = _faces_of(fo)
-    repeated = cv == cv[_next_corner(fo, sizes, cf)]
+    repeated = cv == cv[_next_corner(fo, sizes)]
     if not repeated.any():
         return cv, fo, None
     faces = np.unique(cf[repeated])
@@ -146,8 +147,8 @@ def _fans(n_verts, cv, fo, cut=None):
         Corners at the same vertex with the same label lie in one fan.
     nonmanifold_edges, inconsistent_edges : int
     """
-    sizes, cf = _faces_of(fo)
-    nxt = _next_corner(fo, sizes, cf)
+    sizes, _ = _faces_of(fo)
+    nxt = _next_corner(fo, sizes)
     a, b = cv, cv[nxt]
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     order, starts, edge = group_sorted(lo * max(n_verts, 1) + hi)

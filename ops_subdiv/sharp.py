@@ -36,14 +36,7 @@ def sharp_half_edges(base, vertex_origin, sharp_edges):
     -------
     (C,) bool
     """
-    sharp = np.asarray(sharp_edges, dtype=INDEX).reshape(-1, 2)
-    origin = np.arange(base.n_verts, dtype=INDEX) if vertex_origin is None else vertex_origin
-    n = int(max(origin.max(initial=0), sharp.max(initial=0))) + 1
-    a = origin[base.corner_verts]
-    b = origin[base.corner_verts[base.corner_next]]
-    keys = np.minimum(a, b) * n + np.maximum(a, b)
-    wanted = np.minimum(sharp[:, 0], sharp[:, 1]) * n + np.maximum(sharp[:, 0], sharp[:, 1])
-    return np.isin(keys, wanted)
+    return base.find_edges(sharp_edges, vertex_origin)[base.corner_edge] >= 0
 
 
 class SharpPlan:
