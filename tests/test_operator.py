@@ -74,6 +74,18 @@ def corner_normals(mesh):
     return values.reshape(-1, 3)
 
 
+def assert_normals_close(got, want):
+    """Stored custom normals against expected ones.
+
+    Exact floats on Blender 4.5+; 4.2-4.4 store them compressed (about 0.5 deg).
+    """
+    if NEW_CUSTOM_NORMALS:
+        np.testing.assert_allclose(got, want, atol=1e-5)
+    else:
+        angle = np.degrees(np.arccos(np.clip(np.sum(got * want, axis=1), -1, 1)))
+        assert angle.max() < 1.0
+
+
 def uv_values(mesh, name):
     values = np.empty(len(mesh.loops) * 2, dtype=np.float32)
     mesh.attributes[name].data.foreach_get("vector", values)
@@ -217,12 +229,7 @@ def test_corner_normals_equal_engine_normals(addon):
     obj = add_cube()
     expected = engine_result(obj.data, levels=2, normal_level=1)
     run(levels=2, normal_level=1)
-    got, want = corner_normals(obj.data), expected.normals[expected.corner_verts]
-    if NEW_CUSTOM_NORMALS:
-        np.testing.assert_allclose(got, want, atol=1e-5)
-    else:
-        angle = np.degrees(np.arccos(np.clip(np.sum(got * want, axis=1), -1, 1)))
-        assert angle.max() < 1.0
+    assert_normals_close(corner_normals(obj.data), expected.normals[expected.corner_verts])
 
 
 def plain_vertex_normals(mesh):
@@ -509,11 +516,11 @@ def test_point_attributes_go_through_the_same_stencils_as_positions(addon):
 
 def test_face_attributes_are_copied_to_the_child_faces(addon):
     obj = add_cube()
-    obj.data.attributes.new("id", 'INT', 'FACE').data.foreach_set(
+    obj.data.attributes.new("face_id", 'INT', 'FACE').data.foreach_set(
         "value", np.arange(6, dtype=np.int32))
     expected = engine_result(obj.data, levels=2).face_origin
     run(levels=2)
-    got = read_attribute(obj.data, "id", "value", 1, np.int32, len(obj.data.polygons))
+    got = read_attribute(obj.data, "face_id", "value", 1, np.int32, len(obj.data.polygons))
     np.testing.assert_array_equal(got[:, 0], expected)
 
 
@@ -928,7 +935,9 @@ def test_linked_mesh_cancels(addon, tmp_path):
 # --- sharp edges ---------------------------------------------------------------------
 
 def mark(mesh, name, domain, values):
-    attribute = mesh.attributes.get(name) or mesh.attributes.new(name, 'BOOLEAN', domain)
+    attribute = mesh.attributes.get(name)
+    if attribute is None:  # (4.2's cube already has sharp_face)
+        attribute = mesh.attributes.new(name, 'BOOLEAN', domain)
     attribute.data.foreach_set("value", np.asarray(values, dtype=bool))
 
 
@@ -945,8 +954,7 @@ def test_edges_marked_sharp_split_the_normals_and_stay_sharp(addon):
     face_n = coarse_face_normals(obj.data)
     origin = engine_result(obj.data, levels=2).face_origin
     run(levels=2)
-    np.testing.assert_allclose(corner_normals(obj.data), np.repeat(face_n[origin], 4, axis=0),
-                               atol=1e-5)
+    assert_normals_close(corner_normals(obj.data), np.repeat(face_n[origin], 4, axis=0))
     sharp = np.zeros(len(obj.data.edges), dtype=bool)
     obj.data.attributes["sharp_edge"].data.foreach_get("value", sharp)
     assert sharp.sum() == 12 * 4
@@ -959,8 +967,7 @@ def test_a_face_shaded_flat_among_smooth_faces_stays_flat(addon):
     origin = engine_result(obj.data, levels=2).face_origin
     run(levels=2)
     flat = np.repeat(origin == 0, 4)
-    np.testing.assert_allclose(corner_normals(obj.data)[flat], np.tile(face_n[0], (flat.sum(), 1)),
-                               atol=1e-5)
+    assert_normals_close(corner_normals(obj.data)[flat], np.tile(face_n[0], (flat.sum(), 1)))
 
 
 def test_a_mesh_flat_everywhere_is_subdivided_smooth(addon):
@@ -968,9 +975,9 @@ def test_a_mesh_flat_everywhere_is_subdivided_smooth(addon):
     mark(obj.data, "sharp_face", 'FACE', np.ones(6))
     expected = engine_result(obj.data, levels=2)
     run(levels=2)
-    assert "sharp_edge" not in obj.data.attributes
-    np.testing.assert_allclose(corner_normals(obj.data),
-                               expected.normals[expected.corner_verts], atol=1e-5)
+    sharp = obj.data.attributes.get("sharp_edge")  # 4.2 adds an all-False one
+    assert sharp is None or not any(edge.value for edge in sharp.data)
+    assert_normals_close(corner_normals(obj.data), expected.normals[expected.corner_verts])
 
 
 def test_use_sharp_edges_off_ignores_marked_edges(addon):
@@ -979,8 +986,7 @@ def test_use_sharp_edges_off_ignores_marked_edges(addon):
     mark(obj.data, "sharp_edge", 'EDGE', np.ones(12))
     expected = engine_result(obj.data, levels=2)
     run(levels=2, use_sharp_edges=False)
-    np.testing.assert_allclose(corner_normals(obj.data),
-                               expected.normals[expected.corner_verts], atol=1e-5)
+    assert_normals_close(corner_normals(obj.data), expected.normals[expected.corner_verts])
 
 
 # --- creases -------------------------------------------------------------------------

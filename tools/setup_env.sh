@@ -1,23 +1,31 @@
 #!/usr/bin/env bash
-# Make (or reuse) the project's virtual environment .venv with a Python that
-# bpy 5.3 supports (3.13) and the pinned packages of requirements-test.txt.
-# Usage: bash tools/setup_env.sh        (prints the venv's python path last)
+# Make (or reuse) a virtual environment for one Blender version, with the
+# Python that its bpy module needs and the pinned packages of its requirements.
+#
+#   bash tools/setup_env.sh [5.3|4.2]   (default 5.3; prints the venv's python last)
+#
+#   5.3  .venv     Python 3.13  requirements-test.txt      (newest supported)
+#   4.2  .venv-42  Python 3.11  requirements-test-4.2.txt  (oldest supported, LTS)
+#
+# PYTHON=/path/to/python overrides the interpreter used to create the venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-VENV=${VENV:-.venv}
-REQ=requirements-test.txt
+BLENDER=${1:-5.3}
+case "$BLENDER" in
+    5.3) VENV=${VENV:-.venv}; REQ=requirements-test.txt; PYVER=3.13 ;;
+    4.2) VENV=${VENV:-.venv-42}; REQ=requirements-test-4.2.txt; PYVER=3.11 ;;
+    *) echo "setup_env: unknown Blender version '$BLENDER' (use 5.3 or 4.2)" >&2; exit 2 ;;
+esac
 
 find_python() {
     if [ -n "${PYTHON:-}" ]; then echo "$PYTHON"; return; fi
     if command -v pyenv >/dev/null 2>&1; then
         local v
-        v=$(pyenv versions --bare 2>/dev/null | grep -E '^3\.13(\.[0-9]+)?$' | sort -V | tail -n 1 || true)
+        v=$(pyenv versions --bare 2>/dev/null | grep -E "^${PYVER//./\\.}(\.[0-9]+)?\$" | sort -V | tail -n 1 || true)
         if [ -n "$v" ]; then echo "$(pyenv root)/versions/$v/bin/python"; return; fi
     fi
-    for c in python3.13; do
-        if command -v "$c" >/dev/null 2>&1; then command -v "$c"; return; fi
-    done
-    echo "setup_env: no Python 3.13 found (install it with pyenv, or set PYTHON=/path/to/python3.13)" >&2
+    if command -v "python$PYVER" >/dev/null 2>&1; then command -v "python$PYVER"; return; fi
+    echo "setup_env: no Python $PYVER found for bpy $BLENDER (install it with pyenv, or set PYTHON=/path/to/python$PYVER)" >&2
     exit 1
 }
 
