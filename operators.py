@@ -1,8 +1,13 @@
-"""The Subdivision Shading operator: subdivide selected meshes in place.
+"""The Subdivision Shading operators: subdivide selected meshes in place.
 
-The operator works in two phases: first every selected mesh is read and
-subdivided by the engine; only when all of them succeeded is anything
-written.  An error therefore cancels with every object untouched.
+A run works in two phases: first every selected mesh is read and subdivided
+by the engine; only when all of them succeeded is anything written.  An error
+therefore cancels with every object untouched.
+
+Every run reads an object's cage (its original mesh, see :mod:`cage`) when it
+has one, so running again or changing a setting never compounds subdivisions.
+:func:`apply` is the one path for the operator, the Live option (a setting
+changed in the panel re-applies at once) and Edit Cage's Finish.
 """
 
 from dataclasses import dataclass, field
@@ -11,7 +16,7 @@ import bpy
 
 import numpy as np
 
-from . import attributes, compat, mesh_io, preferences, visualize
+from . import attributes, cage, compat, mesh_io, preferences, visualize
 from .cache import ResultCache, result_key, topology_key
 from .ops_subdiv import SubdivisionError, subdivide
 from .panels import draw_settings
@@ -20,6 +25,7 @@ from .properties import (
     SettingsMixin,
     copy_settings,
     settings_from,
+    suspend_live,
 )
 
 #: Schemes that need triangles, with the name used in messages.
@@ -38,7 +44,8 @@ class Cancel(Exception):
 class Job:
     """One mesh datablock to subdivide, and the selected objects using it."""
 
-    mesh: bpy.types.Mesh
+    mesh: bpy.types.Mesh  # written
+    cage: bpy.types.Mesh | None = None  # read, when the objects have one
     objects: list = field(default_factory=list)
     output: mesh_io.MeshOutput | None = None
     faces_in: int = 0
@@ -46,6 +53,11 @@ class Job:
     blend_weights: object = None  # (V',) final blend weights, for visualize
     result: object = None  # the engine's result (finished while writing)
     cache_key: tuple = ()  # its keys in RESULTS
+
+    @property
+    def source(self):
+        """The mesh that is read: the cage, or the mesh itself on a first run."""
+        return self.cage if self.cage is not None else self.mesh
 
 
 # --- Messages (pure functions, unit-tested) -----------------------------------
@@ -184,7 +196,8 @@ def collect_jobs(objects):
     Returns
     -------
     jobs : list of Job
-        One per mesh with faces, each mesh once however many objects share it.
+        One per mesh (and cage) with faces, each mesh once however many
+        objects share it.
     non_mesh : list of str
         Names of the objects that are not meshes.
     no_faces : list of str
@@ -194,11 +207,12 @@ def collect_jobs(objects):
     for obj in objects:
         if obj.type != 'MESH':
             non_mesh.append(obj.name)
-        elif len(obj.data.polygons) == 0:
+        elif len(cage.source_mesh(obj).polygons) == 0:
             no_faces.append(obj.name)
         else:
-            key = obj.data.as_pointer()
-            jobs.setdefault(key, Job(mesh=obj.data)).objects.append(obj)
+            obj_cage = cage.cage_of(obj)
+            key = (obj.data.as_pointer(), obj_cage and obj_cage.as_pointer())
+            jobs.setdefault(key, Job(mesh=obj.data, cage=obj_cage)).objects.append(obj)
     return list(jobs.values()), non_mesh, no_faces
 
 
@@ -216,8 +230,11 @@ def check_job(job, settings, limit):
             raise Cancel(message)
     if mesh.is_editmode:
         raise Cancel(f"'{name}' is in Edit Mode; switch to Object Mode")
+    if job.cage is not None and (message := cage.edited_message(job.objects[0])) is not None:
+        raise Cancel(message)
+    source = job.source
     estimate = estimate_output_faces(
-        len(mesh.polygons), len(mesh.loops), settings.scheme, settings.levels)
+        len(source.polygons), len(source.loops), settings.scheme, settings.levels)
     if estimate > limit:
         raise Cancel(too_large_message(name, estimate, settings.levels, limit))
 
@@ -298,7 +315,7 @@ def compute_job(job, settings, props, messages):
     ------
     Cancel
     """
-    mesh, obj = job.mesh, job.objects[0]
+    mesh, obj = job.source, job.objects[0]
     mesh_input = mesh_io.read_mesh(mesh, triangles_only=settings.scheme in TRIANGLE_SCHEMES,
                                    obj=obj, use_sharp_edges=props.use_sharp_edges,
                                    use_creases=props.use_creases)
@@ -341,7 +358,7 @@ def note_context(job, settings, messages):
     for obj in job.objects:
         if len(obj.modifiers):
             messages.append(('INFO', modifiers_message(obj.name, len(obj.modifiers))))
-    if job.mesh.has_custom_normals and settings.normal_weighting != 'CUSTOM':
+    if job.source.has_custom_normals and settings.normal_weighting != 'CUSTOM':
         messages.append(('INFO', f"'{job.objects[0].name}': its custom normals were "
                                  "replaced by the subdivision shading normals"))
 
@@ -352,8 +369,12 @@ def modifiers_message(obj_name, count):
             f"on the subdivided mesh")
 
 
-def write_job(job, props):
-    """Write one computed mesh and store the settings on its objects."""
+def write_job(job, props, keep_cage=True):
+    """Write one computed mesh and store the settings on its objects.
+
+    On a first run with ``keep_cage`` the mesh is first copied into a cage;
+    without ``keep_cage`` an existing cage is released (the result is final).
+    """
     def final_normals(mesh):
         if job.result.normals is None:
             job.result = finish_with_blender_normals(mesh, job.result)
@@ -361,20 +382,31 @@ def write_job(job, props):
         return job.result.normals
 
     owner = job.objects[0]
-    if job.output.shape_keys:
+    new_cage = job.cage
+    if keep_cage and new_cage is None:
+        new_cage = cage.make_cage(job.mesh)
+    if job.output.shape_keys or owner.data.shape_keys is not None:
         owner.shape_key_clear()  # recreated below at the new vertex count
     mesh_io.write_mesh(job.mesh, job.output, BLEND_WEIGHTS_ATTRIBUTE, final_normals)
     attributes.write_shape_keys(owner, job.output.shape_keys)
     attributes.write_vertex_groups(owner, job.output.vertex_groups)
     visualize.write_after_run(job.mesh, props.visualize, job.blend_weights)
-    for obj in job.objects:
-        copy_settings(props, obj.subdivision_shading)
+    with suspend_live():
+        for obj in job.objects:
+            if obj.subdivision_shading != props:
+                copy_settings(props, obj.subdivision_shading)
+        if keep_cage:
+            cage.remember(job.objects, new_cage,
+                          cage.mesh_digest(job.output.positions, job.output.corner_verts))
+        elif job.cage is not None:
+            cage.release(job.cage, job.objects)
 
 
-def plan(objects, props, messages, limit=preferences.DEFAULT_MAX_FACES):
+def plan(objects, props, messages, limit=preferences.DEFAULT_MAX_FACES, progress=None):
     """Phase one: check and compute every selected mesh, writing nothing.
 
-    ``limit`` is the largest output (faces) allowed for one mesh.
+    ``limit`` is the largest output (faces) allowed for one mesh;
+    ``progress(step)`` is called after each computed mesh (steps 1, 2, ...).
 
     Returns
     -------
@@ -398,10 +430,89 @@ def plan(objects, props, messages, limit=preferences.DEFAULT_MAX_FACES):
         raise Cancel("No selected mesh has faces")
     for job in jobs:
         check_job(job, settings, limit)
-    for job in jobs:
+    for step, job in enumerate(jobs, start=1):
         compute_job(job, settings, props, messages)
         note_context(job, settings, messages)
+        if progress is not None:
+            progress(step)
     return jobs
+
+
+class Progress:
+    """The window manager's progress indicator over a run's steps.
+
+    A context manager; does nothing without a window manager (headless).
+    """
+
+    def __init__(self, context, total):
+        self.wm = getattr(context, "window_manager", None)
+        self.total = total
+
+    def __enter__(self):
+        if self.wm is not None:
+            self.wm.progress_begin(0, self.total)
+        return self
+
+    def update(self, step):
+        """Show ``step`` of the total."""
+        if self.wm is not None:
+            self.wm.progress_update(step)
+
+    def __exit__(self, *exc):
+        if self.wm is not None:
+            self.wm.progress_end()
+        return False
+
+
+def apply(context, objects, props, keep_cage=True):
+    """Subdivide ``objects`` with ``props``: everything, or nothing on an error.
+
+    Parameters
+    ----------
+    context : bpy.types.Context
+    objects : list of bpy.types.Object
+    props : properties.SettingsMixin
+        The operator's properties, or an object's stored settings (Live).
+    keep_cage : bool
+        Keep (or make) each object's cage.
+
+    Returns
+    -------
+    ok : bool
+    messages : list of (str, str)
+        ``(level, text)`` reports, ordered for display.
+    """
+    messages = []
+    # computing is most of the work; writing is counted as one step per mesh
+    with Progress(context, 2 * len(objects)) as progress:
+        try:
+            jobs = plan(objects, props, messages, preferences.max_output_faces(context),
+                        progress.update)
+        except Cancel as error:
+            messages.append(('ERROR', str(error)))
+            return False, ordered_reports(messages)
+        for step, job in enumerate(jobs, start=len(jobs) + 1):
+            write_job(job, props, keep_cage)
+            progress.update(step)
+    messages.append(('INFO', summary_message(
+        len(jobs), sum(len(job.objects) for job in jobs),
+        sum(job.faces_in for job in jobs), sum(job.faces_out for job in jobs))))
+    return True, ordered_reports(messages)
+
+
+def live_update(obj, context):
+    """Re-apply an object's stored settings after one of them changed (Live).
+
+    The outcome is kept in ``obj.subdivision_shading.status`` for the panel,
+    since a property update cannot report.
+    """
+    settings = obj.subdivision_shading
+    if obj.type != 'MESH' or obj.mode != 'OBJECT':
+        return
+    ok, messages = apply(context, [obj], settings)
+    level, text = messages[-1]
+    with suspend_live():
+        settings.status = text if ok or level != 'ERROR' else "Error: " + text
 
 
 class OBJECT_OT_subdivision_shading(SettingsMixin, bpy.types.Operator):
@@ -410,6 +521,17 @@ class OBJECT_OT_subdivision_shading(SettingsMixin, bpy.types.Operator):
     bl_idname = "object.subdivision_shading"
     bl_label = "Subdivision Shading"
     bl_options = {'REGISTER', 'UNDO'}
+
+    keep_cage: bpy.props.BoolProperty(
+        name="Keep Cage",
+        description=(
+            "Keep each object's original mesh (its cage, saved in the .blend) so a "
+            "later run, a changed setting or Restore Cage starts from it; off makes "
+            "the result final, like applying a modifier"
+        ),
+        default=True,
+        options={'SKIP_SAVE'},
+    )
 
     @classmethod
     def poll(cls, context):
@@ -429,33 +551,136 @@ class OBJECT_OT_subdivision_shading(SettingsMixin, bpy.types.Operator):
 
     def execute(self, context):
         """Subdivide every selected mesh, or none if any of them fails."""
-        messages = []
-        try:
-            jobs = plan(context.selected_objects, self, messages,
-                        preferences.max_output_faces(context))
-        except Cancel as error:
-            messages.append(('ERROR', str(error)))
-            self._report_all(messages)
-            return {'CANCELLED'}
-        for job in jobs:
-            write_job(job, self)
-        messages.append(('INFO', summary_message(
-            len(jobs), sum(len(job.objects) for job in jobs),
-            sum(job.faces_in for job in jobs), sum(job.faces_out for job in jobs))))
-        self._report_all(messages)
-        return {'FINISHED'}
+        ok, messages = apply(context, list(context.selected_objects), self, self.keep_cage)
+        for level, text in messages:
+            self.report({level}, text)
+        return {'FINISHED'} if ok else {'CANCELLED'}
 
     def draw(self, context):
         """Redo panel: the same layout as the sidebar panel."""
         draw_settings(self.layout, self)
+        self.layout.prop(self, "keep_cage")
 
-    def _report_all(self, messages):
-        for level, text in ordered_reports(messages):
-            self.report({level}, text)
+
+# --- The cage -------------------------------------------------------------------
+
+def cage_objects(context):
+    """Selected mesh objects that have a cage (the active one first)."""
+    active = context.active_object
+    objects = [obj for obj in context.selected_objects
+               if obj.type == 'MESH' and cage.cage_of(obj) is not None]
+    if active is not None and active in objects:
+        objects.remove(active)
+        objects.insert(0, active)
+    return objects
+
+
+def cage_poll_problem(context):
+    """Why a cage operator cannot run, or None."""
+    if context.mode != 'OBJECT':
+        return "Only available in Object Mode"
+    if not cage_objects(context):
+        return "No selected object has a cage (run Subdivision Shading first)"
+    return None
+
+
+class CageOperator:
+    """Shared poll of the cage operators: selected objects with a cage."""
+
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        """Object Mode, and a selected object with a cage."""
+        problem = cage_poll_problem(context)
+        if problem is not None:
+            cls.poll_message_set(problem)
+            return False
+        return True
+
+
+class OBJECT_OT_subdivision_shading_restore_cage(CageOperator, bpy.types.Operator):
+    """Bring back the original mesh of the selected objects (their settings stay)"""
+
+    bl_idname = "object.subdivision_shading_restore_cage"
+    bl_label = "Restore Cage"
+
+    def execute(self, context):
+        """Restore every selected object's cage."""
+        restored = []
+        for obj in cage_objects(context):
+            if cage.cage_of(obj) is not None:  # a shared mesh is restored once
+                cage.restore(obj)
+                restored.append(obj.name)
+        self.report({'INFO'}, f"Restored the cage of {', '.join(map(repr, restored))}")
+        return {'FINISHED'}
+
+
+class OBJECT_OT_subdivision_shading_keep_result(CageOperator, bpy.types.Operator):
+    """Make the subdivided mesh final: forget and delete the selected objects' cages"""
+
+    bl_idname = "object.subdivision_shading_keep_result"
+    bl_label = "Keep Result"
+
+    def execute(self, context):
+        """Release every selected object's cage."""
+        names = []
+        for obj in cage_objects(context):
+            if cage.cage_of(obj) is not None:
+                cage.keep_result(obj)
+                names.append(obj.name)
+        self.report({'INFO'}, f"Kept the subdivided mesh of {', '.join(map(repr, names))}")
+        return {'FINISHED'}
+
+
+class OBJECT_OT_subdivision_shading_edit_cage(bpy.types.Operator):
+    """Edit the original mesh: restore the cage and enter Edit Mode; run again
+    (Finish) to leave Edit Mode and re-apply the stored settings"""
+
+    bl_idname = "object.subdivision_shading_edit_cage"
+    bl_label = "Edit Cage"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    @classmethod
+    def poll(cls, context):
+        """The active object has a cage (Object Mode) or is being edited as one."""
+        obj = context.active_object
+        if obj is None or obj.type != 'MESH':
+            cls.poll_message_set("The active object is not a mesh")
+            return False
+        if context.mode == 'EDIT_MESH':
+            if obj.subdivision_shading.editing_cage:
+                return True
+            cls.poll_message_set("Not editing a Subdivision Shading cage")
+            return False
+        if context.mode != 'OBJECT' or cage.cage_of(obj) is None:
+            cls.poll_message_set("The active object has no cage (run Subdivision Shading first)")
+            return False
+        return True
+
+    def execute(self, context):
+        """Start editing the cage, or finish and re-apply."""
+        obj = context.active_object
+        settings = obj.subdivision_shading
+        if context.mode == 'EDIT_MESH':
+            bpy.ops.object.mode_set(mode='OBJECT')
+            settings.editing_cage = False
+            ok, messages = apply(context, [obj], settings)
+            for level, text in messages:
+                self.report({level}, text)
+            return {'FINISHED'} if ok else {'CANCELLED'}
+        cage.restore(obj)
+        settings.editing_cage = True
+        bpy.ops.object.mode_set(mode='EDIT')
+        self.report({'INFO'}, f"Editing the cage of '{obj.name}': Finish re-applies "
+                              f"Subdivision Shading")
+        return {'FINISHED'}
 
 
 register, _unregister_classes = bpy.utils.register_classes_factory(
-    (OBJECT_OT_subdivision_shading, visualize.VIEW3D_OT_subdivision_shading_show))
+    (OBJECT_OT_subdivision_shading, OBJECT_OT_subdivision_shading_restore_cage,
+     OBJECT_OT_subdivision_shading_keep_result, OBJECT_OT_subdivision_shading_edit_cage,
+     visualize.VIEW3D_OT_subdivision_shading_show))
 
 
 def unregister():

@@ -61,21 +61,56 @@ class VIEW3D_PT_subdivision_shading(bpy.types.Panel):
     bl_label = "Subdivision Shading"
 
     def draw(self, context):
-        """Draw the active mesh object's settings and the Apply button."""
+        """Draw the active mesh object's settings, the Apply button and its cage."""
         layout = self.layout
         obj = context.object
         if obj is None or obj.type != 'MESH':
             layout.label(text="Select a mesh object", icon='INFO')
             return
-        draw_settings(layout, obj.subdivision_shading)
+        settings = obj.subdivision_shading
+        if context.mode == 'EDIT_MESH':
+            draw_editing(layout, settings)
+            return
+        draw_settings(layout, settings)
         layout.separator()
-        layout.operator("object.subdivision_shading", text="Apply")
+        row = layout.row(align=True)
+        row.scale_y = 1.3
+        row.operator("object.subdivision_shading", text="Apply")
+        row.prop(settings, "live", toggle=True, icon='REC')
+        if settings.status:
+            icon = 'ERROR' if settings.status.startswith("Error") else 'INFO'
+            layout.label(text=settings.status, icon=icon)
+        draw_cage(layout, settings)
         # Viewport visualisation (visualize.py): Solid mode, attribute colours.
         row = layout.row(align=True)
         row.label(text="Show")
         for kind, text in (('BLEND_WEIGHTS', "Weights"), ('NORMAL_ANGLE', "Angle"),
                            ('NONE', "Material")):
             row.operator("view3d.subdivision_shading_show", text=text).kind = kind
+
+
+def draw_cage(layout, settings):
+    """The object's cage: its size and the Restore, Edit and Keep buttons."""
+    box = layout.box()
+    cage = settings.cage
+    if cage is None:
+        box.label(text="No cage: Apply keeps the original mesh", icon='MESH_DATA')
+        return
+    box.label(text=f"Cage: {cage.name} ({len(cage.polygons):,} faces)", icon='MESH_DATA')
+    row = box.row(align=True)
+    row.operator("object.subdivision_shading_restore_cage", text="Restore", icon='LOOP_BACK')
+    row.operator("object.subdivision_shading_edit_cage", text="Edit", icon='EDITMODE_HLT')
+    row.operator("object.subdivision_shading_keep_result", text="Keep Result", icon='CHECKMARK')
+
+
+def draw_editing(layout, settings):
+    """Edit Mode: Finish re-applies when the cage is being edited."""
+    if not settings.editing_cage:
+        layout.label(text="Subdivision Shading runs in Object Mode", icon='INFO')
+        return
+    layout.label(text="Editing the cage", icon='EDITMODE_HLT')
+    layout.operator("object.subdivision_shading_edit_cage", text="Finish and Apply",
+                    icon='CHECKMARK')
 
 
 register, unregister = bpy.utils.register_classes_factory(

@@ -6,6 +6,7 @@
 both inherit from it, so the two always have the same names and defaults.
 """
 
+import contextlib
 import dataclasses
 
 import bpy
@@ -126,6 +127,34 @@ def _search_blend_attribute(_props, context, _edit_text):
     return blend_attribute_candidates(getattr(context, "object", None))
 
 
+# --- Live: a changed setting re-applies at once ---------------------------------
+
+_live_suspended = 0
+
+
+@contextlib.contextmanager
+def suspend_live():
+    """Within this block, setting properties does not re-apply (Live).
+
+    Used when the add-on itself writes settings (after a run, or a status).
+    """
+    global _live_suspended
+    _live_suspended += 1
+    try:
+        yield
+    finally:
+        _live_suspended -= 1
+
+
+def _setting_changed(props, context):
+    """Update callback of every setting: with Live on, re-apply the object."""
+    if _live_suspended or not isinstance(props, SubdivisionShadingSettings):
+        return
+    if props.live:
+        from . import operators  # noqa: PLC0415 (operators imports this module)
+        operators.live_update(props.id_data, context)
+
+
 class SettingsMixin:
     """The annotated Subdivision Shading properties, shared by operator and object."""
 
@@ -135,12 +164,14 @@ class SettingsMixin:
         items=SCHEME_ITEMS,
         default='CATMULL_CLARK',
         options=_OPTIONS,
+        update=_setting_changed,
     )
     levels: IntProperty(
         name="Levels",
         description="Number of subdivision steps",
         default=2, min=1, soft_max=5, max=8,
         options=_OPTIONS,
+        update=_setting_changed,
     )
     normal_level: IntProperty(
         name="Normal Level",
@@ -151,6 +182,7 @@ class SettingsMixin:
         ),
         default=0, min=0, max=8,
         options=_OPTIONS,
+        update=_setting_changed,
     )
     normal_weighting: EnumProperty(
         name="Normal Weighting",
@@ -158,6 +190,7 @@ class SettingsMixin:
         items=NORMAL_WEIGHTING_ITEMS,
         default='ANGLE',
         options=_OPTIONS,
+        update=_setting_changed,
     )
     averaging: EnumProperty(
         name="Averaging",
@@ -165,18 +198,21 @@ class SettingsMixin:
         items=AVERAGING_ITEMS,
         default='LINEAR',
         options=_OPTIONS,
+        update=_setting_changed,
     )
     spherical_tolerance: FloatProperty(
         name="Tolerance",
         description="Angle (radians) at which the spherical average stops iterating",
         default=1e-6, min=1e-9, max=1e-2, precision=6,
         options=_OPTIONS,
+        update=_setting_changed,
     )
     spherical_iterations: IntProperty(
         name="Iterations",
         description="Maximum number of iterations of the spherical average",
         default=20, min=1, max=200,
         options=_OPTIONS,
+        update=_setting_changed,
     )
     blend_source: EnumProperty(
         name="Blend Source",
@@ -187,6 +223,7 @@ class SettingsMixin:
         items=BLEND_SOURCE_ITEMS,
         default='ALL',
         options=_OPTIONS,
+        update=_setting_changed,
     )
     blend_attribute: StringProperty(
         name="Blend Attribute",
@@ -195,6 +232,7 @@ class SettingsMixin:
         search=_search_blend_attribute,
         search_options={'SORT', 'SUGGESTION'},
         options=_OPTIONS,
+        update=_setting_changed,
     )
     blend_interpolation: EnumProperty(
         name="Blend Interpolation",
@@ -202,6 +240,7 @@ class SettingsMixin:
         items=BLEND_INTERPOLATION_ITEMS,
         default='LINEAR',
         options=_OPTIONS,
+        update=_setting_changed,
     )
     blend_factor: FloatProperty(
         name="Blend Factor",
@@ -211,6 +250,7 @@ class SettingsMixin:
         ),
         default=1.0, min=-10.0, max=10.0, soft_min=-2.0, soft_max=2.0,
         options=_OPTIONS,
+        update=_setting_changed,
     )
     boundary_smooth: EnumProperty(
         name="Boundary Smooth",
@@ -218,6 +258,7 @@ class SettingsMixin:
         items=BOUNDARY_SMOOTH_ITEMS,
         default='ALL',
         options=_OPTIONS,
+        update=_setting_changed,
     )
     uv_smooth: EnumProperty(
         name="UV Smooth",
@@ -225,6 +266,7 @@ class SettingsMixin:
         items=UV_SMOOTH_ITEMS,
         default='PRESERVE_BOUNDARIES',
         options=_OPTIONS,
+        update=_setting_changed,
     )
     use_creases: BoolProperty(
         name="Use Creases",
@@ -234,6 +276,7 @@ class SettingsMixin:
         ),
         default=True,
         options=_OPTIONS,
+        update=_setting_changed,
     )
     use_sharp_edges: BoolProperty(
         name="Use Sharp Edges",
@@ -243,6 +286,7 @@ class SettingsMixin:
         ),
         default=True,
         options=_OPTIONS,
+        update=_setting_changed,
     )
     geometry: EnumProperty(
         name="Geometry",
@@ -250,6 +294,7 @@ class SettingsMixin:
         items=GEOMETRY_ITEMS,
         default='SMOOTH',
         options=_OPTIONS,
+        update=_setting_changed,
     )
     store_blend_weights: BoolProperty(
         name="Store Blend Weights",
@@ -259,6 +304,7 @@ class SettingsMixin:
         ),
         default=False,
         options=_OPTIONS,
+        update=_setting_changed,
     )
     # Viewport visualisation (visualize.py): not an engine setting.
     visualize: EnumProperty(
@@ -270,11 +316,51 @@ class SettingsMixin:
         items=VISUALIZE_ITEMS,
         default='NONE',
         options=_OPTIONS,
+        update=_setting_changed,
     )
 
 
+def _is_mesh(_props, mesh):
+    """Poll of ``cage``: any mesh datablock."""
+    return isinstance(mesh, bpy.types.Mesh)
+
+
 class SubdivisionShadingSettings(SettingsMixin, bpy.types.PropertyGroup):
-    """Subdivision Shading settings stored on an object (last used or to use)."""
+    """Subdivision Shading settings stored on an object (last used or to use),
+    and its cage (see cage.py)."""
+
+    live: BoolProperty(
+        name="Live",
+        description=(
+            "Re-apply at once whenever a setting changes, like a modifier "
+            "(each run starts from the cage)"
+        ),
+        default=False,
+        update=_setting_changed,  # turning Live on applies at once
+    )
+    cage: PointerProperty(
+        type=bpy.types.Mesh,
+        name="Cage",
+        description="The original mesh this object was subdivided from",
+        poll=_is_mesh,
+        options={'HIDDEN'},
+    )
+    result_digest: StringProperty(
+        name="Result Digest",
+        description="Content hash of the mesh the last run wrote (edits since are detected)",
+        options={'HIDDEN'},
+    )
+    editing_cage: BoolProperty(
+        name="Editing Cage",
+        description="The object's cage is being edited (Edit Cage); Finish re-applies",
+        default=False,
+        options={'HIDDEN'},
+    )
+    status: StringProperty(
+        name="Status",
+        description="Outcome of the last Live run",
+        options={'HIDDEN'},
+    )
 
 
 def setting_names():

@@ -13,113 +13,25 @@ import bpy  # before numpy
 
 import numpy as np
 import pytest
+from bpy_helpers import (  # noqa: F401
+    NEW_CUSTOM_NORMALS,
+    add_cube,
+    add_mesh_object,
+    select_only,
+    positions,
+    corner_verts,
+    face_offsets,
+    corner_normals,
+    assert_normals_close,
+    uv_values,
+    snapshot,
+    assert_untouched,
+    engine_result,
+    run,
+    run_expect_error,
+)
 
 pytestmark = pytest.mark.usefixtures("clean_scene")
-
-NEW_CUSTOM_NORMALS = bpy.app.version >= (4, 5, 0)
-
-
-# --- helpers ---------------------------------------------------------------------
-
-def add_cube(name="Cube"):
-    """Add the default cube (with its UV map), selected and active."""
-    bpy.ops.mesh.primitive_cube_add()
-    obj = bpy.context.object
-    obj.name = name
-    return obj
-
-
-def add_mesh_object(name, vertices, faces):
-    """Add an object with a mesh built by ``from_pydata``, selected and active."""
-    mesh = bpy.data.meshes.new(name)
-    mesh.from_pydata(vertices, [], faces)
-    mesh.update()
-    obj = bpy.data.objects.new(name, mesh)
-    bpy.context.collection.objects.link(obj)
-    select_only(obj)
-    return obj
-
-
-def select_only(*objects):
-    """Select exactly these objects; the first becomes active."""
-    for obj in bpy.context.view_layer.objects:
-        obj.select_set(False)
-    for obj in objects:
-        obj.select_set(True)
-    bpy.context.view_layer.objects.active = objects[0]
-
-
-def positions(mesh):
-    values = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
-    mesh.attributes["position"].data.foreach_get("vector", values)
-    return values.reshape(-1, 3)
-
-
-def corner_verts(mesh):
-    values = np.empty(len(mesh.loops), dtype=np.int32)
-    mesh.attributes[".corner_vert"].data.foreach_get("value", values)
-    return values
-
-
-def face_offsets(mesh):
-    offsets = np.empty(len(mesh.polygons) + 1, dtype=np.int32)
-    mesh.polygons.foreach_get("loop_start", offsets[:-1])
-    offsets[-1] = len(mesh.loops)
-    return offsets
-
-
-def corner_normals(mesh):
-    values = np.empty(len(mesh.loops) * 3, dtype=np.float32)
-    mesh.corner_normals.foreach_get("vector", values)
-    return values.reshape(-1, 3)
-
-
-def assert_normals_close(got, want):
-    """Stored custom normals against expected ones.
-
-    Exact floats on Blender 4.5+; 4.2-4.4 store them compressed (about 0.5 deg).
-    """
-    if NEW_CUSTOM_NORMALS:
-        np.testing.assert_allclose(got, want, atol=1e-5)
-    else:
-        angle = np.degrees(np.arccos(np.clip(np.sum(got * want, axis=1), -1, 1)))
-        assert angle.max() < 1.0
-
-
-def uv_values(mesh, name):
-    values = np.empty(len(mesh.loops) * 2, dtype=np.float32)
-    mesh.attributes[name].data.foreach_get("vector", values)
-    return values.reshape(-1, 2)
-
-
-def snapshot(mesh):
-    """What an untouched mesh must still have."""
-    return len(mesh.vertices), len(mesh.polygons), positions(mesh).copy()
-
-
-def assert_untouched(mesh, before):
-    n_verts, n_faces, pos = before
-    assert len(mesh.vertices) == n_verts
-    assert len(mesh.polygons) == n_faces
-    np.testing.assert_array_equal(positions(mesh), pos)
-
-
-def engine_result(mesh, **settings):
-    """The engine run directly on the mesh's arrays."""
-    from subdivision_shading.ops_subdiv import Settings, subdivide
-    return subdivide(positions(mesh), corner_verts(mesh), face_offsets(mesh),
-                     Settings(**settings))
-
-
-def run(**props):
-    return bpy.ops.object.subdivision_shading(**props)
-
-
-def run_expect_error(**props):
-    """Run the operator expecting an ERROR report; return its text."""
-    with pytest.raises(RuntimeError) as info:
-        run(**props)
-    return str(info.value)
 
 
 def fan_of_three_faces():

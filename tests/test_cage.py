@@ -1,0 +1,245 @@
+"""The non-destructive workflow: cage, Restore / Edit Cage, Keep Result, Live (cage.py)."""
+
+import bpy  # before numpy
+
+import numpy as np
+import pytest
+from bpy_helpers import add_cube, positions, run, run_expect_error, select_only
+
+pytestmark = pytest.mark.usefixtures("clean_scene")
+
+
+def cage_meshes():
+    return [mesh for mesh in bpy.data.meshes if mesh.name.endswith(" (cage)")]
+
+
+# --- first run ----------------------------------------------------------------------
+
+def test_first_run_keeps_the_original_as_a_cage_with_a_fake_user(addon):
+    obj = add_cube()
+    run(levels=2)
+    cage = obj.subdivision_shading.cage
+    assert (cage.name, len(cage.polygons), cage.use_fake_user) == ("Cube (cage)", 6, True)
+
+
+def test_first_run_writes_into_the_objects_own_mesh(addon):
+    obj = add_cube()
+    mesh = obj.data
+    run(levels=2)
+    assert obj.data == mesh and mesh.name == "Cube" and len(mesh.polygons) == 96
+
+
+def test_keep_cage_off_makes_no_cage(addon):
+    obj = add_cube()
+    run(levels=1, keep_cage=False)
+    assert obj.subdivision_shading.cage is None and cage_meshes() == []
+
+
+def test_cage_keeps_the_shape_keys(addon):
+    obj = add_cube()
+    obj.shape_key_add(name="Basis")
+    obj.shape_key_add(name="Lift").data[0].co.z += 1.0
+    run(levels=1)
+    keys = obj.subdivision_shading.cage.shape_keys.key_blocks
+    assert [key.name for key in keys] == ["Basis", "Lift"] and len(keys["Lift"].data) == 8
+
+
+# --- running again ------------------------------------------------------------------
+
+def test_running_again_starts_from_the_cage(addon):
+    obj = add_cube()
+    run(levels=2)
+    run(levels=1)
+    assert len(obj.data.polygons) == 24
+
+
+def test_running_again_reuses_the_same_cage(addon):
+    obj = add_cube()
+    run(levels=2)
+    first = obj.subdivision_shading.cage
+    run(levels=3)
+    assert obj.subdivision_shading.cage == first and len(cage_meshes()) == 1
+
+
+def test_edited_result_is_not_overwritten(addon):
+    obj = add_cube()
+    run(levels=1)
+    obj.data.vertices[0].co.x += 0.5
+    before = positions(obj.data).copy()
+    message = run_expect_error(levels=2)
+    assert "was edited after Subdivision Shading" in message and "Restore Cage" in message
+    np.testing.assert_array_equal(positions(obj.data), before)
+
+
+def test_one_edited_object_cancels_the_run_for_every_selected_object(addon):
+    good, bad = add_cube("Good"), add_cube("Bad")
+    select_only(good, bad)
+    run(levels=1)
+    bad.data.vertices[0].co.x += 0.5
+    run_expect_error(levels=2)
+    assert len(good.data.polygons) == 24 and len(bad.data.polygons) == 24
+
+
+# --- Restore Cage -------------------------------------------------------------------
+
+def test_restore_cage_brings_back_the_original_mesh(addon):
+    obj = add_cube()
+    run(levels=2)
+    bpy.ops.object.subdivision_shading_restore_cage()
+    assert (obj.data.name, len(obj.data.polygons)) == ("Cube", 6)
+
+
+def test_restore_cage_leaves_no_mesh_behind(addon):
+    obj = add_cube()
+    run(levels=2)
+    bpy.ops.object.subdivision_shading_restore_cage()
+    assert [mesh.name for mesh in bpy.data.meshes] == ["Cube"]
+    assert obj.subdivision_shading.cage is None and not obj.data.use_fake_user
+
+
+def test_restore_cage_keeps_the_settings(addon):
+    obj = add_cube()
+    run(levels=3, scheme='LOOP')
+    bpy.ops.object.subdivision_shading_restore_cage()
+    assert (obj.subdivision_shading.levels, obj.subdivision_shading.scheme) == (3, 'LOOP')
+
+
+def test_restore_cage_restores_every_object_sharing_the_mesh(addon):
+    first = add_cube("First")
+    second = bpy.data.objects.new("Second", first.data)
+    bpy.context.collection.objects.link(second)
+    select_only(first, second)
+    run(levels=1)
+    select_only(first)
+    bpy.ops.object.subdivision_shading_restore_cage()
+    assert second.data == first.data and len(second.data.polygons) == 6
+
+
+def test_restoring_a_duplicate_keeps_the_other_objects_cage(addon):
+    first = add_cube("First")
+    run(levels=1)
+    second = first.copy()
+    second.data = first.data.copy()  # Shift+D duplicates the mesh too
+    bpy.context.collection.objects.link(second)
+    select_only(first)
+    bpy.ops.object.subdivision_shading_restore_cage()
+    assert len(first.data.polygons) == 6
+    assert second.subdivision_shading.cage is not None
+    assert second.subdivision_shading.cage != first.data
+
+
+def test_restore_cage_needs_an_object_with_a_cage(addon):
+    add_cube()
+    assert not bpy.ops.object.subdivision_shading_restore_cage.poll()
+
+
+# --- Keep Result --------------------------------------------------------------------
+
+def test_keep_result_deletes_the_cage(addon):
+    obj = add_cube()
+    run(levels=1)
+    bpy.ops.object.subdivision_shading_keep_result()
+    assert obj.subdivision_shading.cage is None and cage_meshes() == []
+
+
+def test_after_keep_result_a_run_subdivides_the_result(addon):
+    obj = add_cube()
+    run(levels=1)
+    bpy.ops.object.subdivision_shading_keep_result()
+    run(levels=1)
+    assert len(obj.data.polygons) == 96
+
+
+def test_keep_cage_off_on_a_second_run_releases_the_cage(addon):
+    obj = add_cube()
+    run(levels=1)
+    run(levels=2, keep_cage=False)
+    assert len(obj.data.polygons) == 96 and cage_meshes() == []
+
+
+# --- Edit Cage ----------------------------------------------------------------------
+
+def test_edit_cage_enters_edit_mode_on_the_original(addon):
+    obj = add_cube()
+    run(levels=2)
+    bpy.ops.object.subdivision_shading_edit_cage()
+    assert obj.mode == 'EDIT' and len(obj.data.polygons) == 6
+
+
+def test_finishing_edit_cage_reapplies_to_the_edited_cage(addon):
+    obj = add_cube()
+    run(levels=2)
+    bpy.ops.object.subdivision_shading_edit_cage()
+    bpy.ops.mesh.select_all(action='SELECT')
+    bpy.ops.mesh.subdivide()  # the artist's edit: 6 -> 24 quads
+    bpy.ops.object.subdivision_shading_edit_cage()
+    assert obj.mode == 'OBJECT'
+    assert len(obj.subdivision_shading.cage.polygons) == 24 and len(obj.data.polygons) == 24 * 16
+
+
+# --- saved files ----------------------------------------------------------------------
+
+def test_cage_and_settings_survive_save_and_reload(addon, tmp_path):
+    add_cube()
+    run(levels=2, normal_level=1)
+    path = str(tmp_path / "cage.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    obj = bpy.data.objects["Cube"]
+    settings = obj.subdivision_shading
+    assert (len(settings.cage.polygons), settings.levels, settings.normal_level) == (6, 2, 1)
+    run(levels=1)  # the saved digest still matches
+    assert len(obj.data.polygons) == 24
+
+
+# --- Live -------------------------------------------------------------------------------
+
+def test_turning_live_on_applies_the_settings(addon):
+    obj = add_cube()
+    obj.subdivision_shading.levels = 1
+    obj.subdivision_shading.live = True
+    assert len(obj.data.polygons) == 24
+
+
+def test_live_reapplies_from_the_cage_when_a_setting_changes(addon):
+    obj = add_cube()
+    obj.subdivision_shading.live = True
+    obj.subdivision_shading.levels = 3
+    obj.subdivision_shading.levels = 1
+    assert len(obj.data.polygons) == 24 and len(obj.subdivision_shading.cage.polygons) == 6
+
+
+def test_live_blend_factor_changes_the_normals(addon):
+    obj = add_cube()
+    settings = obj.subdivision_shading
+    settings.live = True
+    settings.blend_factor = 0.0
+    flat = np.array([n.vector[:] for n in obj.data.corner_normals])
+    settings.blend_factor = 1.0
+    smooth = np.array([n.vector[:] for n in obj.data.corner_normals])
+    assert np.abs(flat - smooth).max() > 0.01
+
+
+def test_live_off_does_not_apply(addon):
+    obj = add_cube()
+    obj.subdivision_shading.levels = 1
+    assert len(obj.data.polygons) == 6
+
+
+def test_live_error_is_shown_as_the_status_and_changes_nothing(addon):
+    obj = add_cube()
+    settings = obj.subdivision_shading
+    settings.live = True
+    before = len(obj.data.polygons)
+    settings.normal_level = 3  # above Levels (2)
+    assert settings.status.startswith("Error: Invalid settings")
+    assert len(obj.data.polygons) == before
+
+
+def test_live_success_clears_the_error_status(addon):
+    obj = add_cube()
+    settings = obj.subdivision_shading
+    settings.live = True
+    settings.normal_level = 3
+    settings.levels = 3
+    assert settings.status.startswith("Subdivision Shading:")
