@@ -18,7 +18,7 @@ plan for millions of faces takes hundreds of MB.  No Blender import.
 
 import hashlib
 from collections import OrderedDict
-from dataclasses import fields
+from dataclasses import fields, is_dataclass
 
 import numpy as np
 
@@ -36,6 +36,32 @@ def digest(*arrays):
         a = np.ascontiguousarray(a)
         h.update(str((a.shape, a.dtype.str)).encode())
         h.update(a.data)
+    return h.hexdigest()
+
+
+def content_digest(value):
+    """A content hash of nested data: dataclasses, lists, tuples, arrays, scalars.
+
+    Used for the data carried along with a mesh (UV maps, attributes, shape
+    keys, vertex groups): two inputs with the same digest write the same data.
+    """
+    h = hashlib.blake2b(digest_size=16)
+
+    def feed(item):
+        if isinstance(item, np.ndarray):
+            h.update(digest(item).encode())
+        elif is_dataclass(item) and not isinstance(item, type):
+            h.update(type(item).__name__.encode())
+            for f in fields(item):
+                feed(getattr(item, f.name))
+        elif isinstance(item, (list, tuple)):
+            h.update(b"[%d" % len(item))
+            for element in item:
+                feed(element)
+            h.update(b"]")
+        else:
+            h.update(repr(item).encode())
+    feed(value)
     return h.hexdigest()
 
 

@@ -101,14 +101,31 @@ def make_cage(mesh):
     return cage
 
 
-def remember(objects, cage, result_digest):
-    """Store the cage and the digest of the written mesh on the objects."""
+def remember(objects, cage, result_digest, signature=("", "")):
+    """Store the cage and what was written on the objects.
+
+    Parameters
+    ----------
+    objects : list of bpy.types.Object
+    cage : bpy.types.Mesh
+    result_digest : str
+        :func:`mesh_digest` of the written mesh.
+    signature : (str, str)
+        Signatures of the written topology and data (``operators.reusable``).
+    """
     for obj in objects:
         settings = obj.subdivision_shading
         if settings.cage != cage:
             settings.cage = cage
         settings.result_digest = result_digest
+        settings.result_topology, settings.result_data = signature
         settings.editing_cage = False
+
+
+def forget(settings):
+    """Clear what an object's settings know about its cage and result."""
+    settings.cage = None
+    settings.result_digest = settings.result_topology = settings.result_data = ""
 
 
 def _other_holders(cage, objects):
@@ -128,8 +145,7 @@ def release(cage, objects):
     objects : list of bpy.types.Object
     """
     for obj in objects:
-        obj.subdivision_shading.cage = None
-        obj.subdivision_shading.result_digest = ""
+        forget(obj.subdivision_shading)
     if not _other_holders(cage, objects):
         cage.use_fake_user = False
         if cage.users == 0:
@@ -166,8 +182,7 @@ def restore(obj):
     restored = cage.copy() if others else cage
     result.user_remap(restored)
     for holder in objects:
-        holder.subdivision_shading.cage = None
-        holder.subdivision_shading.result_digest = ""
+        forget(holder.subdivision_shading)
     if not others:
         restored.use_fake_user = False
     if result.users == 0:

@@ -5,10 +5,12 @@ Custom normals
     ``custom_normal``; a ``FLOAT_VECTOR`` attribute on the ``POINT`` domain
     stores the exact float normals.  Blender 4.2 - 4.4 only have the compressed
     corner layer set by ``Mesh.normals_split_custom_set_from_vertices``
-    (about half a degree of error).  The choice is made by feature: the
-    attribute is written, and if Blender does not take it as custom normals
-    (``Mesh.has_custom_normals`` stays False) it is removed again and the older
-    function is used.
+    (about half a degree of error).  The choice is made by feature, once per
+    session, on a small temporary mesh: the attribute is written, and if
+    Blender does not take it as custom normals (``Mesh.has_custom_normals``
+    stays False) the older function is used.  (The test needs a mesh of its
+    own: a mesh that already has the old corner layer reports custom normals
+    whatever the attribute does.)
 
 Normals
     ``Mesh.corner_normals`` and ``Mesh.vertex_normals`` exist in every
@@ -16,9 +18,32 @@ Normals
     place to go.
 """
 
+import bpy
 import numpy as np
 
 CUSTOM_NORMAL_ATTRIBUTE = "custom_normal"
+
+_attribute_normals = None  # found by has_attribute_custom_normals()
+
+
+def has_attribute_custom_normals():
+    """Whether this Blender takes a ``custom_normal`` attribute as custom normals.
+
+    Returns
+    -------
+    bool
+        True on Blender 4.5 and later; found once, on a temporary mesh.
+    """
+    global _attribute_normals
+    if _attribute_normals is None:
+        probe = bpy.data.meshes.new("subdivision_shading_probe")
+        try:
+            probe.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
+            probe.attributes.new(CUSTOM_NORMAL_ATTRIBUTE, 'FLOAT_VECTOR', 'POINT')
+            _attribute_normals = bool(probe.has_custom_normals)
+        finally:
+            bpy.data.meshes.remove(probe)
+    return _attribute_normals
 
 
 def _read_vectors(collection, count):
@@ -76,16 +101,15 @@ def _set_custom_normal_attribute(mesh, normals, domain='POINT'):
     Returns
     -------
     bool
-        True if Blender took the attribute as custom normals; otherwise the
-        attribute has been removed again and nothing changed.
+        False (and nothing changed) when this Blender has no attribute
+        custom normals.
     """
+    if not has_attribute_custom_normals():
+        return False
     _remove_custom_normal_attribute(mesh)
     attribute = mesh.attributes.new(CUSTOM_NORMAL_ATTRIBUTE, 'FLOAT_VECTOR', domain)
     attribute.data.foreach_set("vector", normals.ravel())
-    if mesh.has_custom_normals:
-        return True
-    _remove_custom_normal_attribute(mesh)
-    return False
+    return True
 
 
 def set_custom_normals(mesh, vertex_normals):

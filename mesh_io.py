@@ -588,7 +588,7 @@ def _write_attribute(mesh, name, data_type, domain, prop, values):
     _set(attribute.data, prop, values, dtype)
 
 
-def write_mesh(mesh, output, blend_attribute_name, final_normals=None):
+def write_mesh(mesh, output, blend_attribute_name, final_normals=None, keep=None):
     """Write the subdivided mesh in place (name, materials and users are kept).
 
     Parameters
@@ -601,12 +601,24 @@ def write_mesh(mesh, output, blend_attribute_name, final_normals=None):
         ``final_normals(mesh) -> (V', 3)``: called once the geometry is
         written, for the custom normals when ``output.normals`` is None (they
         may depend on Blender's own normals of the new geometry).
+    keep : {None, 'TOPOLOGY', 'DATA'}
+        What the mesh already holds from an earlier write of the same
+        output: ``'TOPOLOGY'``, its vertices, faces and edges (only the
+        positions and the data are written); ``'DATA'``, also the positions,
+        UV maps and attributes (only the normals and blend weights are
+        written).
     """
-    _write_topology(mesh, output)
-    if output.material_index is not None:
-        _write_attribute(mesh, MATERIAL_INDEX, 'INT', 'FACE', "value", output.material_index)
-    _write_uv_maps(mesh, output.uv_maps)
-    attributes.write_attributes(mesh, output.attributes)
+    if keep is None:
+        _write_topology(mesh, output)
+    elif keep == 'TOPOLOGY':
+        _set(mesh.attributes[POSITION].data, "vector", output.positions, np.float32)
+        mesh.update()
+    if keep != 'DATA':
+        if output.material_index is not None:
+            _write_attribute(mesh, MATERIAL_INDEX, 'INT', 'FACE', "value",
+                             output.material_index)
+        _write_uv_maps(mesh, output.uv_maps)
+        attributes.write_attributes(mesh, output.attributes)
     if output.blend_weights is not None:
         _write_attribute(mesh, blend_attribute_name, 'FLOAT', 'POINT', "value",
                          output.blend_weights)

@@ -17,7 +17,7 @@ import bpy
 import numpy as np
 
 from . import attributes, cage, compat, mesh_io, preferences, visualize
-from .cache import ResultCache, result_key, topology_key
+from .cache import ResultCache, content_digest, result_key, topology_key
 from .ops_subdiv import SubdivisionError, subdivide
 from .panels import draw_settings
 from .properties import (
@@ -53,6 +53,7 @@ class Job:
     blend_weights: object = None  # (V',) final blend weights, for visualize
     result: object = None  # the engine's result (finished while writing)
     cache_key: tuple = ()  # its keys in RESULTS
+    signature: tuple = ()  # (topology, data) of the output, see write_job
 
     @property
     def source(self):
@@ -351,6 +352,9 @@ def compute_job(job, settings, props, messages):
     job.faces_out = job.output.loop_starts.size
     job.blend_weights = result.blend_weights
     job.result = result
+    job.signature = (repr(job.cache_key[0]), content_digest((
+        job.cache_key[1], props.uv_smooth, mesh_input.material_index, mesh_input.uv_maps,
+        mesh_input.attributes, mesh_input.shape_keys, mesh_input.vertex_groups)))
 
 
 def note_context(job, settings, messages):
@@ -369,11 +373,34 @@ def modifiers_message(obj_name, count):
             f"on the subdivided mesh")
 
 
+def reusable(job):
+    """What of the object's current mesh a write can keep.
+
+    The mesh holds the output of the last run from the cage (check_job made
+    sure it was not edited since).  When that output had the same topology
+    (plan), only positions and data are written; when also every input but
+    the blend settings was the same (a reblend), only the normals are.
+
+    Returns
+    -------
+    None, 'TOPOLOGY' or 'DATA'
+        See :func:`mesh_io.write_mesh`.
+    """
+    stored = job.objects[0].subdivision_shading
+    if job.cage is None or not stored.result_digest:
+        return None
+    topology, data = job.signature
+    if stored.result_topology != topology:
+        return None
+    return 'DATA' if stored.result_data == data else 'TOPOLOGY'
+
+
 def write_job(job, props, keep_cage=True):
     """Write one computed mesh and store the settings on its objects.
 
     On a first run with ``keep_cage`` the mesh is first copied into a cage;
     without ``keep_cage`` an existing cage is released (the result is final).
+    A re-run from the cage rewrites only what changed (:func:`reusable`).
     """
     def final_normals(mesh):
         if job.result.normals is None:
@@ -385,11 +412,13 @@ def write_job(job, props, keep_cage=True):
     new_cage = job.cage
     if keep_cage and new_cage is None:
         new_cage = cage.make_cage(job.mesh)
-    if job.output.shape_keys or owner.data.shape_keys is not None:
+    keep = reusable(job)
+    if keep != 'DATA' and (job.output.shape_keys or owner.data.shape_keys is not None):
         owner.shape_key_clear()  # recreated below at the new vertex count
-    mesh_io.write_mesh(job.mesh, job.output, BLEND_WEIGHTS_ATTRIBUTE, final_normals)
-    attributes.write_shape_keys(owner, job.output.shape_keys)
-    attributes.write_vertex_groups(owner, job.output.vertex_groups)
+    mesh_io.write_mesh(job.mesh, job.output, BLEND_WEIGHTS_ATTRIBUTE, final_normals, keep)
+    if keep != 'DATA':
+        attributes.write_shape_keys(owner, job.output.shape_keys)
+        attributes.write_vertex_groups(owner, job.output.vertex_groups)
     visualize.write_after_run(job.mesh, props.visualize, job.blend_weights)
     with suspend_live():
         for obj in job.objects:
@@ -397,7 +426,8 @@ def write_job(job, props, keep_cage=True):
                 copy_settings(props, obj.subdivision_shading)
         if keep_cage:
             cage.remember(job.objects, new_cage,
-                          cage.mesh_digest(job.output.positions, job.output.corner_verts))
+                          cage.mesh_digest(job.output.positions, job.output.corner_verts),
+                          job.signature)
         elif job.cage is not None:
             cage.release(job.cage, job.objects)
 

@@ -350,6 +350,16 @@ class SubdivisionShadingSettings(SettingsMixin, bpy.types.PropertyGroup):
         description="Content hash of the mesh the last run wrote (edits since are detected)",
         options={'HIDDEN'},
     )
+    result_topology: StringProperty(
+        name="Result Topology",
+        description="Signature of the last run's output topology (a re-run may keep it)",
+        options={'HIDDEN'},
+    )
+    result_data: StringProperty(
+        name="Result Data",
+        description="Signature of the last run's output data (a reblend keeps it)",
+        options={'HIDDEN'},
+    )
     editing_cage: BoolProperty(
         name="Editing Cage",
         description="The object's cage is being edited (Edit Cage); Finish re-applies",

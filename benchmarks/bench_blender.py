@@ -89,10 +89,15 @@ def new_object(mesh, name):
 
 
 def drop(obj):
+    """Remove the object, its mesh and its cage (the operator keeps one)."""
     mesh = obj.data
+    settings = getattr(obj, "subdivision_shading", None)
+    cage = settings.cage if settings is not None else None
     bpy.data.objects.remove(obj)
     if mesh.users == 0:
         bpy.data.meshes.remove(mesh)
+    if cage is not None:
+        bpy.data.meshes.remove(cage)
 
 
 def timed(fn):

@@ -4,7 +4,14 @@ import bpy  # before numpy
 
 import numpy as np
 import pytest
-from bpy_helpers import add_cube, positions, run, run_expect_error, select_only
+from bpy_helpers import (
+    add_cube,
+    corner_normals,
+    positions,
+    run,
+    run_expect_error,
+    select_only,
+)
 
 pytestmark = pytest.mark.usefixtures("clean_scene")
 
@@ -243,3 +250,61 @@ def test_live_success_clears_the_error_status(addon):
     settings.normal_level = 3
     settings.levels = 3
     assert settings.status.startswith("Subdivision Shading:")
+
+
+# --- re-runs rewrite only what changed (operators.reusable) ---------------------------
+
+def reuse_in_run(**props):
+    """Run the operator; return what each write kept of the mesh (operators.reusable)."""
+    from subdivision_shading import operators
+    kept = []
+    original = operators.write_job
+
+    def recording(job, *args):
+        kept.append(operators.reusable(job))
+        return original(job, *args)
+    operators.write_job = recording
+    try:
+        run(**props)
+    finally:
+        operators.write_job = original
+    return kept
+
+
+def test_a_first_run_writes_everything(addon):
+    add_cube()
+    assert reuse_in_run(levels=2) == [None]
+
+
+def test_a_rerun_with_other_levels_writes_everything(addon):
+    add_cube()
+    run(levels=2)
+    assert reuse_in_run(levels=1) == [None]
+
+
+def test_a_blend_only_rerun_keeps_the_topology_and_data(addon):
+    obj = add_cube()
+    run(levels=2)
+    assert reuse_in_run(levels=2, blend_factor=0.5) == ['DATA']
+    assert len(obj.data.polygons) == 96
+
+
+def test_a_rerun_on_a_deformed_cage_keeps_only_the_topology(addon):
+    obj = add_cube()
+    run(levels=2)
+    obj.subdivision_shading.cage.vertices[0].co.x += 0.3
+    assert reuse_in_run(levels=2) == ['TOPOLOGY']
+
+
+def test_a_rerun_on_a_deformed_cage_writes_the_new_positions_and_normals(addon):
+    obj = add_cube()
+    run(levels=2)
+    cage = obj.subdivision_shading.cage
+    cage.vertices[0].co.x += 0.3
+    fresh = add_cube("Fresh")
+    fresh.data.vertices[0].co.x += 0.3
+    run(levels=2, blend_factor=0.0)  # on Fresh: a full write
+    select_only(obj)
+    run(levels=2, blend_factor=0.0)  # from the deformed cage: positions only
+    np.testing.assert_allclose(positions(obj.data), positions(fresh.data), atol=1e-6)
+    np.testing.assert_allclose(corner_normals(obj.data), corner_normals(fresh.data), atol=1e-5)

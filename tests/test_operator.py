@@ -793,7 +793,7 @@ def test_unregister_removes_everything_and_register_restores_it(addon):
 
 def test_legacy_custom_normals_path_is_close(addon, monkeypatch):
     from subdivision_shading import compat
-    monkeypatch.setattr(compat, "_set_custom_normal_attribute", lambda mesh, normals: False)
+    monkeypatch.setattr(compat, "has_attribute_custom_normals", lambda: False)
     obj = add_cube()
     mesh = obj.data
     normals = np.tile([0.0, 0.6, 0.8], (len(mesh.vertices), 1))
@@ -803,6 +803,11 @@ def test_legacy_custom_normals_path_is_close(addon, monkeypatch):
         mesh.attributes["custom_normal"].domain == 'CORNER')
     cosine = corner_normals(mesh) @ normals[0]
     assert np.degrees(np.arccos(np.clip(cosine, -1, 1))).max() < 1.0
+
+
+def test_attribute_custom_normals_are_found_on_blender_4_5_and_later(addon):
+    from subdivision_shading import compat
+    assert compat.has_attribute_custom_normals() == NEW_CUSTOM_NORMALS
 
 
 def test_custom_normals_are_exact_point_floats_where_blender_supports_it(addon):
