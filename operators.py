@@ -293,11 +293,11 @@ def finish_with_blender_normals(mesh, result):
     ``'ANGLE'``; where Blender has no unit normal (degenerate faces) the
     engine computes all of them instead, with its documented fallbacks.
     """
-    surface = compat.read_vertex_normals(mesh).astype(np.float64)
-    length = np.linalg.norm(surface, axis=1)
-    if not np.all(np.abs(length - 1.0) < 1e-3):
-        surface = None
-    return result.finish(surface)
+    surface = compat.read_vertex_normals(mesh)
+    squared = np.einsum("ij,ij->i", surface, surface)
+    if not np.all(np.abs(squared - 1.0) < 2e-3):  # |n| within about 1e-3 of 1
+        return result.finish(None)
+    return result.finish(surface.astype(np.float64))
 
 
 def compute_job(job, settings, props, messages):

@@ -13,6 +13,10 @@ For every case (scheme, mesh, levels) it times, interleaved and repeated
   reblended);
 * ``deformed``: the operator on the same faces with moved vertices (the plan
   of stencil tables is reused);
+* ``live blend`` and ``live deformed``: the same two changes on an object that
+  was already subdivided (it has a cage): what Live, Apply again and a
+  pipeline's per-frame re-run do.  Only what changed is written (normals; or
+  positions, data and normals);
 * Blender's Catmull-Clark subsurf on the same input and levels: evaluating a
   new modifier with the default limit surface (``limit``), with uniform
   refinement (``uniform``, the positions we compute), and ``modifier_apply``
@@ -120,6 +124,25 @@ def run_ours(addon, base, scheme, levels, blend_factor=1.0, clear=True, moved=No
     return t, faces
 
 
+def run_live(addon, base, scheme, levels, moved=None):
+    """Subdivide once, then time a re-run from the cage: another blend factor, or
+    (``moved``) the cage's vertices moved."""
+    obj = new_object(base, "live")
+    addon.operators.RESULTS.clear()
+    bpy.ops.object.subdivision_shading(scheme=scheme, levels=levels)
+    blend_factor = 1.0
+    if moved is not None:
+        cage = obj.subdivision_shading.cage
+        cage.attributes["position"].data.foreach_set("vector", moved)
+        cage.update()
+    else:
+        blend_factor = 0.5
+    t = timed(lambda: bpy.ops.object.subdivision_shading(
+        scheme=scheme, levels=levels, blend_factor=blend_factor))
+    drop(obj)
+    return t
+
+
 def run_blender(base, levels, mode):
     obj = new_object(base, "theirs")
     mod = obj.modifiers.new("subsurf", "SUBSURF")
@@ -188,7 +211,8 @@ def moved_positions(mesh):
 def bench_case(addon, scheme, mesh_name, levels, repeats):
     base = load_mesh(mesh_name)
     moved = moved_positions(base)
-    times = {k: [] for k in ("ours", "redo blend", "deformed", "limit", "uniform", "apply")}
+    times = {k: [] for k in ("ours", "redo blend", "deformed", "live blend", "live deformed",
+                             "limit", "uniform", "apply")}
     faces = 0
     for _ in range(repeats):
         t, faces = run_ours(addon, base, scheme, levels)
@@ -197,6 +221,8 @@ def bench_case(addon, scheme, mesh_name, levels, repeats):
                                             clear=False)[0])
         times["deformed"].append(run_ours(addon, base, scheme, levels, clear=False,
                                           moved=moved)[0])
+        times["live blend"].append(run_live(addon, base, scheme, levels))
+        times["live deformed"].append(run_live(addon, base, scheme, levels, moved=moved))
         for mode in ("limit", "uniform", "apply"):
             times[mode].append(run_blender(base, levels, mode))
     med = {k: statistics.median(v) for k, v in times.items()}
@@ -208,14 +234,16 @@ def bench_case(addon, scheme, mesh_name, levels, repeats):
 
 def print_table(rows):
     print("\n| scheme | mesh, levels | faces out | ours (s) | redo blend | deformed | "
-          "Blender limit | uniform | apply | ours / limit | ours / uniform | ours / apply | "
+          "live blend | live deformed | Blender limit | uniform | apply | ours / limit | ours / uniform | ours / apply | "
           "ns / face | peak MB / output MB |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         m = r["med"]
         print(f"| {r['scheme']} | {r['mesh']} {r['levels']} | {r['faces']:,} | {m['ours']:.3f} | "
               f"{m['redo blend']:.3f} ({m['redo blend'] / m['ours']:.2f}x) | "
               f"{m['deformed']:.3f} ({m['deformed'] / m['ours']:.2f}x) | "
+              f"{m['live blend']:.3f} ({m['live blend'] / m['ours']:.2f}x) | "
+              f"{m['live deformed']:.3f} ({m['live deformed'] / m['ours']:.2f}x) | "
               f"{m['limit']:.3f} | {m['uniform']:.3f} | {m['apply']:.3f} | "
               f"{m['ours'] / m['limit']:.1f} | {m['ours'] / m['uniform']:.2f} | "
               f"{m['ours'] / m['apply']:.2f} | {1e9 * m['ours'] / r['faces']:.0f} | "

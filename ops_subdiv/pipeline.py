@@ -68,11 +68,12 @@ class SubdivisionResult:
         What was adapted to subdivide this mesh (see :mod:`.cleanup`), and
         normals that needed a fallback; empty for a clean mesh.
     corner_normals : (C, 3) float64
-        The shading normal of every corner.  Without sharp edges it is the
-        corner's vertex normal; with them, each side of a sharp edge has its
-        own (and :attr:`normals` is their per-vertex mean).  With sharp
-        edges, ``subdivided_normals`` and ``surface_normals`` are given per
-        fan of the cut mesh (see :mod:`.sharp`).
+        The shading normal of every corner (a property).  Without sharp
+        edges it is the corner's vertex normal, gathered when asked for;
+        with them, each side of a sharp edge has its own (and
+        :attr:`normals` is their per-vertex mean).  With sharp edges,
+        ``subdivided_normals`` and ``surface_normals`` are given per fan of
+        the cut mesh (see :mod:`.sharp`).
     sharp_edges : (E,) bool or None
         Which edges of the result are sharp (the children of sharp edges).
     """
@@ -92,8 +93,17 @@ class SubdivisionResult:
     spherical_iterations: int = 0
     plan: "Plan" = field(default=None, repr=False)
     warnings: list = field(default_factory=list)
-    corner_normals: np.ndarray = None
+    split_corner_normals: np.ndarray = field(default=None, repr=False)  # with sharp edges
     sharp_edges: np.ndarray = None
+
+    @property
+    def corner_normals(self):
+        """(C, 3) float64: the shading normal of every corner."""
+        if self.split_corner_normals is not None:
+            return self.split_corner_normals
+        if self.normals is None:
+            return None
+        return self.normals[self.corner_verts]
 
     @property
     def n_faces(self):
@@ -170,14 +180,14 @@ class SubdivisionResult:
         topo, where = r.plan.normal_space(len(r.plan.levels))
         cut = blend(r.surface_normals, r.subdivided_normals, r.blend_weights[where],
                     r.settings.blend_factor)
-        corner = cut[topo.corner_verts]
         if r.plan.sharp is None:
-            return replace(r, normals=cut, corner_normals=corner)
+            return replace(r, normals=cut, split_corner_normals=None)
+        corner = cut[topo.corner_verts]
         summed = np.zeros((r.positions.shape[0], 3))
         for k in range(3):
             summed[:, k] = np.bincount(r.corner_verts, weights=corner[:, k],
                                        minlength=r.positions.shape[0])
-        return replace(r, normals=normalize(summed), corner_normals=corner)
+        return replace(r, normals=normalize(summed), split_corner_normals=corner)
 
     def reblend(self, blend_factor=None, blend_source=None, blend_weights=None,
                 blend_interpolation=None):
@@ -471,7 +481,13 @@ def carry_blend_weights(plan, settings, blend_weights=None):
 
 
 def blend(surface, subdivided, weights, factor):
-    """``normalize(n_surf + f * b * (n_sub - n_surf))`` (paper §4.2, Fig. 6 for f < 0)."""
+    """``normalize(n_surf + f * b * (n_sub - n_surf))`` (paper §4.2, Fig. 6 for f < 0).
+
+    With f = 1 and every weight 1 (the defaults) that is ``n_sub`` itself,
+    which is returned as it is (it is unit already).
+    """
+    if float(factor) == 1.0 and bool(np.all(weights == 1.0)):
+        return subdivided
     return normalize(surface + (float(factor) * weights)[:, None] * (subdivided - surface))
 
 
