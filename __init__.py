@@ -5,13 +5,14 @@ Vertex normals are subdivided with the same masks as the positions
 normals.  The operator is in the 3D View sidebar, tab "Subdivision Shading".
 """
 
-from . import preferences, properties, operators, panels
+from . import preferences, properties, operators, panels, cli
 
-_MODULES = (preferences, properties, operators, panels)
+_MODULES = (preferences, properties, operators, panels, cli)
 
 
 def register():
-    """Register the preferences, the property group, the operators and the panel."""
+    """Register the preferences, the property group, the operators, the panel and
+    the command-line command (``blender -c subdivision_shading``)."""
     for module in _MODULES:
         module.register()
 
