@@ -615,7 +615,7 @@ def cage_poll_problem(context):
 
 
 class CageOperator:
-    """Shared poll of the cage operators: selected objects with a cage."""
+    """Shared parts of Restore Cage and Keep Result: poll, and one action per cage."""
 
     bl_options = {'REGISTER', 'UNDO'}
 
@@ -628,6 +628,19 @@ class CageOperator:
             return False
         return True
 
+    def each_cage(self, context, action, done):
+        """Call ``action(obj)`` once per cage of the selected objects, then report.
+
+        Objects sharing a mesh share its cage: the first one handles it.
+        """
+        names = []
+        for obj in cage_objects(context):
+            if cage.cage_of(obj) is not None:
+                action(obj)
+                names.append(repr(obj.name))
+        self.report({'INFO'}, f"{done} {', '.join(names)}")
+        return {'FINISHED'}
+
 
 class OBJECT_OT_subdivision_shading_restore_cage(CageOperator, bpy.types.Operator):
     """Bring back the original mesh of the selected objects (their settings stay)"""
@@ -637,13 +650,7 @@ class OBJECT_OT_subdivision_shading_restore_cage(CageOperator, bpy.types.Operato
 
     def execute(self, context):
         """Restore every selected object's cage."""
-        restored = []
-        for obj in cage_objects(context):
-            if cage.cage_of(obj) is not None:  # a shared mesh is restored once
-                cage.restore(obj)
-                restored.append(obj.name)
-        self.report({'INFO'}, f"Restored the cage of {', '.join(map(repr, restored))}")
-        return {'FINISHED'}
+        return self.each_cage(context, cage.restore, "Restored the cage of")
 
 
 class OBJECT_OT_subdivision_shading_keep_result(CageOperator, bpy.types.Operator):
@@ -654,13 +661,7 @@ class OBJECT_OT_subdivision_shading_keep_result(CageOperator, bpy.types.Operator
 
     def execute(self, context):
         """Release every selected object's cage."""
-        names = []
-        for obj in cage_objects(context):
-            if cage.cage_of(obj) is not None:
-                cage.keep_result(obj)
-                names.append(obj.name)
-        self.report({'INFO'}, f"Kept the subdivided mesh of {', '.join(map(repr, names))}")
-        return {'FINISHED'}
+        return self.each_cage(context, cage.keep_result, "Kept the subdivided mesh of")
 
 
 class OBJECT_OT_subdivision_shading_edit_cage(bpy.types.Operator):
