@@ -1,5 +1,7 @@
 """Helpers of the Blender-side tests: make objects, run the operator, read mesh arrays."""
 
+import types
+
 import bpy  # before numpy
 
 import numpy as np
@@ -109,3 +111,46 @@ def run_expect_error(**props):
     with pytest.raises(RuntimeError) as info:
         run(**props)
     return str(info.value)
+
+
+class FakeLayout:
+    """A stand-in for ``bpy.types.UILayout`` that records what a panel draws.
+
+    ``record`` maps every drawn property name to whether the row or column
+    drawing it is active; ``labels`` and ``operators`` (shared by all
+    sub-layouts) list the label texts and operator idnames in order.
+    """
+
+    def __init__(self, record, parent=None):
+        self.record, self.parent, self.active = record, parent, True
+        self.use_property_split = self.use_property_decorate = False
+        self.scale_y = 1.0
+        self.labels = parent.labels if parent is not None else []
+        self.operators = parent.operators if parent is not None else []
+
+    def _is_active(self):
+        return self.active and (self.parent is None or self.parent._is_active())
+
+    def column(self, **_kw):
+        return FakeLayout(self.record, self)
+
+    row = box = column
+
+    def prop(self, data, name, **_kw):
+        assert name in data.bl_rna.properties, name
+        self.record[name] = self._is_active()
+
+    def prop_search(self, data, name, *_args, **_kw):
+        self.prop(data, name)
+
+    def label(self, text="", **_kw):
+        self.labels.append(text)
+
+    def separator(self, **_kw):
+        pass
+
+    def operator(self, idname, **_kw):
+        module, name = idname.split(".")
+        getattr(getattr(bpy.ops, module), name).get_rna_type()  # raises if unknown
+        self.operators.append(idname)
+        return types.SimpleNamespace()

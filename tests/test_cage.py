@@ -308,3 +308,50 @@ def test_a_rerun_on_a_deformed_cage_writes_the_new_positions_and_normals(addon):
     run(levels=2, blend_factor=0.0)  # from the deformed cage: positions only
     np.testing.assert_allclose(positions(obj.data), positions(fresh.data), atol=1e-6)
     np.testing.assert_allclose(corner_normals(obj.data), corner_normals(fresh.data), atol=1e-5)
+
+
+# --- the panel --------------------------------------------------------------------------
+
+def draw_panel(mode='OBJECT'):
+    """Draw the sidebar panel for the active object; return the fake layout."""
+    import types
+
+    from bpy_helpers import FakeLayout
+    from subdivision_shading.panels import VIEW3D_PT_subdivision_shading
+    layout = FakeLayout({})
+    panel = types.SimpleNamespace(layout=layout)
+    context = types.SimpleNamespace(object=bpy.context.object, mode=mode)
+    VIEW3D_PT_subdivision_shading.draw(panel, context)
+    return layout
+
+
+def test_panel_without_cage_says_apply_keeps_the_original(addon):
+    add_cube()
+    layout = draw_panel()
+    assert "No cage: Apply keeps the original mesh" in layout.labels
+    assert "live" in layout.record and "object.subdivision_shading" in layout.operators
+
+
+def test_panel_with_cage_offers_restore_edit_and_keep(addon):
+    add_cube()
+    run(levels=1)
+    layout = draw_panel()
+    assert "Cage: Cube (cage) (6 faces)" in layout.labels
+    assert {"object.subdivision_shading_restore_cage", "object.subdivision_shading_edit_cage",
+            "object.subdivision_shading_keep_result"} <= set(layout.operators)
+
+
+def test_panel_while_editing_the_cage_offers_finish(addon):
+    add_cube()
+    run(levels=1)
+    bpy.ops.object.subdivision_shading_edit_cage()
+    layout = draw_panel(mode='EDIT_MESH')
+    assert layout.operators == ["object.subdivision_shading_edit_cage"]
+    assert "Editing the cage" in layout.labels
+
+
+def test_panel_shows_a_live_error(addon):
+    obj = add_cube()
+    obj.subdivision_shading.live = True
+    obj.subdivision_shading.normal_level = 3
+    assert any(label.startswith("Error: Invalid settings") for label in draw_panel().labels)

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from bpy_helpers import (  # noqa: F401
     NEW_CUSTOM_NORMALS,
+    FakeLayout,
     add_cube,
     add_mesh_object,
     select_only,
@@ -728,26 +729,6 @@ def test_reports_are_ordered_by_rising_severity(addon):
 
 
 # --- panel and registration ------------------------------------------------------------
-
-class FakeLayout:
-    """Records ``prop`` calls with whether the row/column drawing them is active."""
-
-    def __init__(self, record, parent=None):
-        self.record, self.parent, self.active = record, parent, True
-        self.use_property_split = self.use_property_decorate = False
-
-    def _is_active(self):
-        return self.active and (self.parent is None or self.parent._is_active())
-
-    def column(self, **_kw):
-        return FakeLayout(self.record, self)
-
-    row = column
-
-    def prop(self, data, name, **_kw):
-        assert name in data.bl_rna.properties, name
-        self.record[name] = self._is_active()
-
 
 def drawn(props):
     from subdivision_shading.panels import draw_settings
