@@ -183,10 +183,11 @@ def linear_average(table, normals, count_fallbacks=False):
     -------
     (table.n_rows, 3) float64, and the fallback count if asked
     """
-    summed = table.apply(normals)
-    length = np.sqrt(np.einsum("ij,ij->i", summed, summed))
-    out = normalize(summed)
-    gone = np.flatnonzero(~(length > 1e-9))
+    out = table.apply(normals)
+    length = _row_norms(out)
+    gone = np.flatnonzero(~(length > 1e-9))  # NaN too
+    length[gone] = 1.0
+    out /= length[:, None]  # in place: the sum is not needed any more
     if gone.size:
         out[gone] = normalize(_heaviest_entry_normal(table, normals, gone))
     return (out, int(gone.size)) if count_fallbacks else out
