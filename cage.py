@@ -152,9 +152,17 @@ def release(cage, objects):
             bpy.data.meshes.remove(cage)
 
 
-def sharing_objects(mesh):
-    """Every object whose data is ``mesh``."""
-    return [obj for obj in bpy.data.objects if obj.data == mesh]
+def sharing_objects(mesh, cage=None):
+    """Every object whose data is ``mesh`` (and, if given, whose cage is ``cage``)."""
+    return [obj for obj in bpy.data.objects if obj.data == mesh
+            and (cage is None or obj.subdivision_shading.cage == cage)]
+
+
+def holders_after_run(mesh, old_cage):
+    """The objects a run's cage belongs to: every user of the written mesh
+    that had no cage or the run's own."""
+    return [obj for obj in bpy.data.objects if obj.data == mesh
+            and obj.subdivision_shading.cage in (None, old_cage)]
 
 
 def restore(obj):
@@ -176,12 +184,12 @@ def restore(obj):
     """
     cage = cage_of(obj)
     result = obj.data
-    objects = sharing_objects(result)
+    objects = sharing_objects(result, cage)  # not users of the mesh with another cage
     original_name = result.name
     others = _other_holders(cage, objects)
     restored = cage.copy() if others else cage
-    result.user_remap(restored)
     for holder in objects:
+        holder.data = restored
         forget(holder.subdivision_shading)
     if not others:
         restored.use_fake_user = False
@@ -199,4 +207,5 @@ def keep_result(obj):
     obj : bpy.types.Object
         A mesh object with a cage.
     """
-    release(cage_of(obj), sharing_objects(obj.data))
+    cage = cage_of(obj)
+    release(cage, sharing_objects(obj.data, cage))

@@ -424,8 +424,8 @@ def write_job(job, props, keep_cage=True):
         for obj in job.objects:
             if obj.subdivision_shading != props:
                 copy_settings(props, obj.subdivision_shading)
-        if keep_cage:
-            cage.remember(job.objects, new_cage,
+        if keep_cage:  # the cage is the mesh's: every user of it gets it
+            cage.remember(cage.holders_after_run(job.mesh, job.cage), new_cage,
                           cage.mesh_digest(job.output.positions, job.output.corner_verts),
                           job.signature)
         elif job.cage is not None:

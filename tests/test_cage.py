@@ -355,3 +355,26 @@ def test_panel_shows_a_live_error(addon):
     obj.subdivision_shading.live = True
     obj.subdivision_shading.normal_level = 3
     assert any(label.startswith("Error: Invalid settings") for label in draw_panel().labels)
+
+
+def test_every_user_of_a_subdivided_mesh_gets_its_cage(addon):
+    first = add_cube("First")
+    second = bpy.data.objects.new("Second", first.data)
+    bpy.context.collection.objects.link(second)
+    select_only(first)
+    run(levels=1)
+    assert second.subdivision_shading.cage == first.subdivision_shading.cage
+    select_only(second)
+    run(levels=1)  # from the cage: no compounding
+    assert len(first.data.polygons) == 24
+
+
+def test_restore_leaves_another_mesh_the_object_was_given_to_its_other_users(addon):
+    obj = add_cube()
+    run(levels=1)
+    other = add_cube("Other")
+    obj.data = other.data  # the artist gave the object another mesh
+    select_only(obj)
+    bpy.ops.object.subdivision_shading_restore_cage()
+    assert obj.data != other.data and len(obj.data.polygons) == 6
+    assert other.data.users == 1 and len(other.data.polygons) == 6
