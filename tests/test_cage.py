@@ -378,3 +378,35 @@ def test_restore_leaves_another_mesh_the_object_was_given_to_its_other_users(add
     bpy.ops.object.subdivision_shading_restore_cage()
     assert obj.data != other.data and len(obj.data.polygons) == 6
     assert other.data.users == 1 and len(other.data.polygons) == 6
+
+
+# --- progress ---------------------------------------------------------------------------
+
+def test_a_run_over_two_objects_reports_progress_to_the_end(addon, monkeypatch):
+    from subdivision_shading import operators
+    steps = []
+
+    class Recording(operators.Progress):
+        def __enter__(self):
+            steps.append(("begin", self.total))
+            return super().__enter__()
+
+        def update(self, step):
+            steps.append(step)
+            super().update(step)
+
+        def __exit__(self, *exc):
+            steps.append("end")
+            return super().__exit__(*exc)
+    monkeypatch.setattr(operators, "Progress", Recording)
+    select_only(add_cube("A"), add_cube("B"))
+    run(levels=1)
+    assert steps == [("begin", 4), 1, 2, 3, 4, "end"]
+
+
+def test_progress_without_a_window_manager_does_nothing(addon):
+    import types
+
+    from subdivision_shading.operators import Progress
+    with Progress(types.SimpleNamespace(), 3) as progress:
+        progress.update(1)
