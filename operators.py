@@ -19,6 +19,7 @@ import numpy as np
 from . import attributes, cage, compat, mesh_io, preferences, visualize
 from .cache import ResultCache, content_digest, result_key, topology_key
 from .ops_subdiv import SubdivisionError, subdivide
+from .ops_subdiv.stencils import release_scratch
 from .panels import draw_settings
 from .properties import (
     BLEND_WEIGHTS_ATTRIBUTE,
@@ -513,6 +514,14 @@ def apply(context, objects, props, keep_cage=True):
         ``(level, text)`` reports, ordered for display.
     """
     messages = []
+    try:
+        return _apply(context, objects, props, keep_cage, messages)
+    finally:
+        release_scratch()  # the engine's work array (ops_subdiv.stencils)
+
+
+def _apply(context, objects, props, keep_cage, messages):
+    """:func:`apply` without the clean-up."""
     # computing is most of the work; writing is counted as one step per mesh
     with Progress(context, 2 * len(objects)) as progress:
         try:

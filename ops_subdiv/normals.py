@@ -19,12 +19,16 @@ def _row_norms(v):
     return np.sqrt(np.einsum("ij,ij->i", v, v))
 
 
-def normalize(vectors, fallback=FALLBACK_NORMAL):
+def normalize(vectors, fallback=FALLBACK_NORMAL, in_place=False):
     """Scale rows to unit length; rows of zero (or non-finite) length get ``fallback``.
 
     Parameters
     ----------
     vectors : (n, 3) float
+    in_place : bool
+        Scale ``vectors`` itself when it is a float64 array (a caller's own
+        temporary): no new (n, 3) array, which matters for large meshes
+        (every fresh array costs page faults).
 
     Returns
     -------
@@ -33,10 +37,12 @@ def normalize(vectors, fallback=FALLBACK_NORMAL):
     v = np.asarray(vectors, dtype=np.float64)
     length = _row_norms(v)
     ok = length > 1e-300  # False for NaN too
-    if ok.all():
-        return v / length[:, None]
-    out = v / np.where(ok, length, 1.0)[:, None]
-    out[~ok] = fallback
+    if not ok.all():
+        length[~ok] = 1.0
+    out = v if in_place and v is vectors else None
+    out = np.divide(v, length[:, None], out=out)
+    if not ok.all():
+        out[~ok] = fallback
     return out
 
 

@@ -488,7 +488,10 @@ def blend(surface, subdivided, weights, factor):
     """
     if float(factor) == 1.0 and bool(np.all(weights == 1.0)):
         return subdivided
-    return normalize(surface + (float(factor) * weights)[:, None] * (subdivided - surface))
+    out = np.subtract(subdivided, surface)  # one (V, 3) array, worked in place
+    out *= (float(factor) * weights)[:, None]
+    out += surface
+    return normalize(out, in_place=True)
 
 
 class _Clock:

@@ -13,9 +13,32 @@ applying the table sums per row with :func:`numpy.bincount`, which needs no
 sorting, so building a level costs only the concatenation of its rule groups.
 """
 
+import threading
+
 import numpy as np
 
 from .topology import INDEX
+
+_scratch = threading.local()
+
+
+def scratch(size):
+    """A float64 work array of ``size`` entries, reused from call to call.
+
+    Applying a table needs one temporary as long as the table; on a large
+    mesh a fresh one per column and level costs more in page faults than the
+    arithmetic.  The array grows as needed and is kept (per thread) until
+    :func:`release_scratch`.  Its contents are garbage.
+    """
+    buffer = getattr(_scratch, "buffer", None)
+    if buffer is None or buffer.size < size:
+        buffer = _scratch.buffer = np.empty(max(size, 1))
+    return buffer[:size]
+
+
+def release_scratch():
+    """Free the work array of :func:`scratch` (e.g. after a run)."""
+    _scratch.buffer = None
 
 
 def row_sums(rows, values, n_rows):
@@ -81,10 +104,12 @@ class StencilTable:
         if values.ndim == 1:
             return row_sums(self.rows, values[self.cols] * self.weights, self.n_rows)
         out = np.empty((self.n_rows,) + values.shape[1:])
+        gathered = scratch(self.nnz)
         for k in range(values.shape[1]):
             column = np.ascontiguousarray(values[:, k])
-            out[:, k] = np.bincount(self.rows, weights=column[self.cols] * self.weights,
-                                    minlength=self.n_rows)
+            np.take(column, self.cols, out=gathered, mode="clip")  # cols are valid
+            gathered *= self.weights
+            out[:, k] = np.bincount(self.rows, weights=gathered, minlength=self.n_rows)
         return out
 
     def row(self, r):
