@@ -89,6 +89,38 @@ def _face_area_columns(topo, xyz):
     return tuple(0.5 * np.add.reduceat(c, starts) for c in _cross(rel, nxt))
 
 
+def _is_triangle_mesh(topo):
+    sizes = topo.face_sizes
+    return bool(sizes.size) and sizes.min() == 3 and sizes.max() == 3
+
+
+def _triangle_edges(topo, xyz):
+    """Edge vectors ``p1 - p0``, ``p2 - p1``, ``p0 - p2`` of every triangle, as columns.
+
+    Each corner's position is gathered once (contiguous index arrays).
+    """
+    q = topo.corner_verts.reshape(-1, 3)
+    corners = [tuple(c[np.ascontiguousarray(q[:, j])] for c in xyz) for j in range(3)]
+    return tuple(tuple(b - a for a, b in zip(corners[i], corners[(i + 1) % 3]))
+                 for i in range(3))
+
+
+def _triangle_angles(edges, twice_area):
+    """The three corner angles of every triangle, per corner (3F,).
+
+    At every corner of a triangle ``|e1 x e2|`` is twice its area, so only
+    the dot products of the two edges at the corner are new.
+    """
+    e01, e12, e20 = edges
+    out = np.empty((twice_area.size, 3))
+    # the angle at corner i lies between its outgoing edge and its reversed incoming one
+    for i, (outgoing, incoming) in enumerate(((e01, e20), (e12, e01), (e20, e12))):
+        dot = -(outgoing[0] * incoming[0] + outgoing[1] * incoming[1]
+                + outgoing[2] * incoming[2])
+        out[:, i] = np.arctan2(twice_area, dot)
+    return out.ravel()
+
+
 def _corner_angle_columns(topo, xyz):
     """The interior angle of every face corner, in radians."""
     a = topo.corner_verts
@@ -143,13 +175,21 @@ def vertex_normals_checked(topo, positions, weighting="ANGLE"):
     if weighting not in NORMAL_WEIGHTING:
         raise ValueError(f"unknown normal weighting {weighting!r}")
     xyz = _columns(positions)
-    area = _face_area_columns(topo, xyz)
+    triangles = _is_triangle_mesh(topo)
+    if triangles:  # one gather per corner serves the areas and the angles
+        edges = _triangle_edges(topo, xyz)
+        area = tuple(-0.5 * c for c in _cross(edges[0], edges[2]))  # (p1-p0) x (p2-p0) / 2
+    else:
+        area = _face_area_columns(topo, xyz)
     unit = area
     if weighting != "AREA":
         length = np.sqrt(area[0] ** 2 + area[1] ** 2 + area[2] ** 2)
         scale = np.divide(1.0, length, out=np.zeros_like(length), where=length > 1e-300)
         unit = tuple(c * scale for c in area)
-    angle = _corner_angle_columns(topo, xyz) if weighting == "ANGLE" else None
+    angle = None
+    if weighting == "ANGLE":
+        angle = (_triangle_angles(edges, 2.0 * length) if triangles
+                 else _corner_angle_columns(topo, xyz))
     sums = _corner_sums(topo, unit, angle)
     length = np.sqrt(np.einsum("ij,ij->i", sums, sums))
     used = topo.vert_face_count > 0

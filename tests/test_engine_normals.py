@@ -232,3 +232,31 @@ def test_flat_geometry_stays_on_the_coarse_faces_while_normals_are_smooth():
     # surface normals: 6 face, 12 edge and 8 corner directions
     assert np.unique(np.round(r.surface_normals, 9), axis=0).shape[0] == 26
     assert np.unique(np.round(r.normals, 6), axis=0).shape[0] > 100
+
+
+def test_triangle_corner_angles_equal_the_general_per_corner_angles():
+    from subdivision_shading.ops_subdiv import normals
+    positions, corner_verts, face_offsets = icosahedron()
+    positions = positions + np.random.default_rng(7).normal(scale=0.2, size=positions.shape)
+    topo = Topology(len(positions), corner_verts, face_offsets)
+    xyz = normals._columns(positions)
+    area = normals._face_area_columns(topo, xyz)
+    twice_area = 2.0 * np.sqrt(area[0] ** 2 + area[1] ** 2 + area[2] ** 2)
+    fast = normals._triangle_angles(normals._triangle_edges(topo, xyz), twice_area)
+    general = normals._corner_angle_columns(topo, xyz)
+    np.testing.assert_allclose(fast, general, atol=1e-12)
+    np.testing.assert_allclose(fast.reshape(-1, 3).sum(axis=1), np.pi, atol=1e-12)
+
+
+def test_triangle_face_areas_equal_the_general_face_areas():
+    from subdivision_shading.ops_subdiv import normals
+    positions, corner_verts, face_offsets = icosahedron()
+    positions = positions + np.random.default_rng(8).normal(scale=0.2, size=positions.shape)
+    topo = Topology(len(positions), corner_verts, face_offsets)
+    xyz = normals._columns(positions)
+    edges = normals._triangle_edges(topo, xyz)
+    fast = [-0.5 * c for c in normals._cross(edges[0], edges[2])]
+    q = corner_verts.reshape(-1, 3)
+    by_hand = 0.5 * np.cross(positions[q[:, 1]] - positions[q[:, 0]],
+                             positions[q[:, 2]] - positions[q[:, 0]])
+    np.testing.assert_allclose(np.stack(fast, axis=1), by_hand, atol=1e-12)
