@@ -53,7 +53,9 @@ class SubdivisionResult:
         The subdivided normals before blending.
     surface_normals : (V, 3) float64
         Vertex normals of the refined geometry (None until :meth:`finish`
-        when they were deferred).
+        when they were deferred).  When the blend leaves the subdivided
+        normals as they are (factor 1, every weight 1, no sharp edges) they
+        are not needed for the result and are computed on first access.
     blend_weights : (V,) float64
         The blend weights carried to the refined mesh, in [0, 1].
     face_origin : (F,) int64
@@ -85,7 +87,7 @@ class SubdivisionResult:
     corner_edges: np.ndarray
     normals: np.ndarray
     subdivided_normals: np.ndarray
-    surface_normals: np.ndarray
+    _surface: np.ndarray  # see the surface_normals property
     blend_weights: np.ndarray
     face_origin: np.ndarray
     levels: list = field(repr=False)
@@ -95,6 +97,24 @@ class SubdivisionResult:
     warnings: list = field(default_factory=list)
     split_corner_normals: np.ndarray = field(default=None, repr=False)  # with sharp edges
     sharp_edges: np.ndarray = None
+    _surface_lazy: bool = field(default=False, repr=False)  # computed on first access
+
+    @property
+    def surface_normals(self):
+        """(V, 3) float64: vertex normals of the refined geometry (see the class)."""
+        if self._surface is None and self._surface_lazy:
+            self._surface, undefined = self._engine_surface_normals()
+            if undefined and _undefined_warning(undefined) not in self.warnings:
+                self.warnings = [*self.warnings, _undefined_warning(undefined)]
+            self._surface_lazy = False
+        return self._surface
+
+    def _engine_surface_normals(self):
+        """The engine's vertex normals of the refined mesh, and the count without one."""
+        weighting = self.settings.normal_weighting
+        topo, where = self.plan.normal_space(len(self.plan.levels))
+        return vertex_normals_checked(topo, self.positions[where],
+                                      "ANGLE" if weighting == "CUSTOM" else weighting)
 
     @property
     def corner_normals(self):
@@ -158,16 +178,18 @@ class SubdivisionResult:
         SubdivisionResult
         """
         warnings = list(self.warnings)
-        if surface_normals is None:
-            weighting = self.settings.normal_weighting
-            topo, where = self.plan.normal_space(len(self.plan.levels))
-            surface, undefined = vertex_normals_checked(
-                topo, self.positions[where], "ANGLE" if weighting == "CUSTOM" else weighting)
+        if surface_normals is not None:
+            surface = normalize(surface_normals)
+        elif self.plan.sharp is None and is_identity_blend(self.settings.blend_factor,
+                                                           self.blend_weights):
+            # the final normals are the subdivided ones: surface normals only on demand
+            return replace(self, _surface=None, _surface_lazy=True, warnings=warnings,
+                           normals=self.subdivided_normals, split_corner_normals=None)
+        else:
+            surface, undefined = self._engine_surface_normals()
             if undefined and _undefined_warning(undefined) not in warnings:
                 warnings.append(_undefined_warning(undefined))
-        else:
-            surface = normalize(surface_normals)
-        return self._blended(surface_normals=surface, warnings=warnings)
+        return self._blended(_surface=surface, _surface_lazy=False, warnings=warnings)
 
     def _blended(self, **changes):
         """The result with ``changes`` and its final normals blended anew (§4.2).
@@ -176,6 +198,8 @@ class SubdivisionResult:
         mesh (one per fan), so the blend weights are looked up there and the
         final normals come out per corner.
         """
+        if "_surface" not in changes:  # computed once, on this result, if still pending
+            changes.update(_surface=self.surface_normals, _surface_lazy=False)
         r = replace(self, **changes)
         topo, where = r.plan.normal_space(len(r.plan.levels))
         cut = blend(r.surface_normals, r.subdivided_normals, r.blend_weights[where],
@@ -480,13 +504,18 @@ def carry_blend_weights(plan, settings, blend_weights=None):
     return b
 
 
+def is_identity_blend(factor, weights):
+    """Whether blending gives the subdivided normals themselves (f = 1, every b = 1)."""
+    return float(factor) == 1.0 and bool(np.all(np.asarray(weights) == 1.0))
+
+
 def blend(surface, subdivided, weights, factor):
     """``normalize(n_surf + f * b * (n_sub - n_surf))`` (paper §4.2, Fig. 6 for f < 0).
 
     With f = 1 and every weight 1 (the defaults) that is ``n_sub`` itself,
     which is returned as it is (it is unit already).
     """
-    if float(factor) == 1.0 and bool(np.all(weights == 1.0)):
+    if is_identity_blend(factor, weights):
         return subdivided
     out = np.subtract(subdivided, surface)  # one (V, 3) array, worked in place
     out *= (float(factor) * weights)[:, None]
@@ -591,7 +620,7 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
     result = SubdivisionResult(
         positions=p, corner_verts=topo.corner_verts, face_offsets=topo.face_offsets,
         edges=topo.edges, corner_edges=topo.corner_edge, normals=None,
-        subdivided_normals=normals, surface_normals=None, blend_weights=b,
+        subdivided_normals=normals, _surface=None, blend_weights=b,
         face_origin=plan.face_origin, levels=plan.levels, settings=settings,
         spherical_iterations=iterations, plan=plan,
         warnings=plan.cleaned.warnings + _normal_warnings(n_opposed, n_cancelled, undefined),

@@ -260,3 +260,20 @@ def test_triangle_face_areas_equal_the_general_face_areas():
     by_hand = 0.5 * np.cross(positions[q[:, 1]] - positions[q[:, 0]],
                              positions[q[:, 2]] - positions[q[:, 0]])
     np.testing.assert_allclose(np.stack(fast, axis=1), by_hand, atol=1e-12)
+
+
+def test_default_blend_leaves_surface_normals_until_asked_for():
+    positions, corner_verts, face_offsets = icosahedron()
+    r = subdivide(positions, corner_verts, face_offsets, Settings(scheme="LOOP", levels=2))
+    assert r._surface is None
+    np.testing.assert_array_equal(r.normals, r.subdivided_normals)
+    topo = Topology(len(r.positions), r.corner_verts, r.face_offsets)
+    np.testing.assert_allclose(r.surface_normals, vertex_normals(topo, r.positions), atol=1e-12)
+
+
+def test_reblending_a_lazy_result_uses_its_surface_normals():
+    positions, corner_verts, face_offsets = icosahedron()
+    lazy = subdivide(positions, corner_verts, face_offsets, Settings(scheme="LOOP", levels=2))
+    eager = subdivide(positions, corner_verts, face_offsets,
+                      Settings(scheme="LOOP", levels=2, blend_factor=0.5))
+    np.testing.assert_allclose(lazy.reblend(blend_factor=0.5).normals, eager.normals, atol=1e-12)
