@@ -260,20 +260,23 @@ def triangle_split(topo):
     v, f = topo.n_verts, topo.n_faces
     ce, prev, nxt = topo.corner_edge, topo.corner_prev, topo.corner_next
     c = np.arange(topo.n_corners, dtype=INDEX).reshape(f, 3)
+    # per-corner arrays seen per triangle (views, not gathers)
+    verts3, edge3 = topo.corner_verts.reshape(f, 3), ce.reshape(f, 3)
+    prev_edge3 = ce[prev].reshape(f, 3)
 
     child = np.empty((f, 4, 3), dtype=INDEX)
-    child[:, :3, 0] = topo.corner_verts[c]
-    child[:, :3, 1] = v + ce[c]
-    child[:, :3, 2] = v + ce[prev[c]]
-    child[:, 3, :] = v + ce[c]
+    child[:, :3, 0] = verts3
+    child[:, :3, 1] = v + edge3
+    child[:, :3, 2] = v + prev_edge3
+    child[:, 3, :] = child[:, :3, 1]
 
     cverts = child.ravel()
     e2 = 2 * topo.n_edges
     cedge = np.empty((f, 4, 3), dtype=INDEX)
-    cedge[:, :3, 0] = _half(topo, ce[c], topo.corner_verts[c])
+    cedge[:, :3, 0] = _half(topo, edge3, verts3)
     cedge[:, :3, 1] = e2 + c
-    cedge[:, :3, 2] = _half(topo, ce[prev[c]], topo.corner_verts[c])
-    cedge[:, 3, :] = e2 + nxt[c]
+    cedge[:, :3, 2] = _half(topo, prev_edge3, verts3)
+    cedge[:, 3, :] = e2 + nxt.reshape(f, 3)
     # inner edge 2E + c joins the midpoints of c's two edges
     inner = np.sort(np.stack([v + ce[prev], v + ce], axis=1), axis=1)
     allc = np.arange(topo.n_corners, dtype=INDEX)
