@@ -436,7 +436,7 @@ def expand_inputs(patterns, matcher=None):
     """Expand glob patterns; other paths are kept as given.
 
     A pattern matching nothing is kept, so that it fails as an input
-    ("no such file") while the others go on.  Duplicates are dropped.
+    ("no file matches this pattern") while the others go on.  Duplicates are dropped.
 
     Parameters
     ----------
@@ -630,6 +630,8 @@ def read_input(path):
     InputError
     """
     if not os.path.exists(path):
+        if _GLOB_CHARS & set(path):
+            raise InputError("no file matches this pattern")
         raise InputError("no such file")
     if os.path.isdir(path):
         raise InputError("is a folder, not a file")

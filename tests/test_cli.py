@@ -648,6 +648,13 @@ def test_glob_pattern_processes_every_match(cli, tmp_path):
     assert [n_faces(out / f"{name}.obj") for name in ("a", "b", "c")] == [24, 24, 24]
 
 
+def test_a_glob_pattern_matching_nothing_fails_with_its_own_message(cli, capsys, tmp_path):
+    pattern = str(tmp_path / "none" / "*.obj")
+    assert cli.execute([pattern, "-o", str(tmp_path / "out.obj")]) == 1
+    lines = error_lines(capsys.readouterr().err)
+    assert f"subdivision_shading: [1/1] {pattern}: error: no file matches this pattern" in lines
+
+
 def test_loop_one_level_on_a_cube_gives_48_triangles(cli, tmp_path):
     out = tmp_path / "out.obj"
     code = cli.execute(["--scheme", "LOOP", "--levels", "1", "-o", str(out),
