@@ -174,6 +174,17 @@ def poll_problem(context):
     return None
 
 
+def poll_with_message(cls, problem):
+    """What an operator's ``poll`` returns for ``problem`` (a reason, or None).
+
+    A reason becomes the disabled button's tooltip (``poll_message_set``).
+    """
+    if problem is not None:
+        cls.poll_message_set(problem)
+        return False
+    return True
+
+
 def settings_source(context):
     """The object whose stored settings the UI call uses.
 
@@ -575,11 +586,7 @@ class OBJECT_OT_subdivision_shading(SettingsMixin, bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         """Object Mode with at least one selected mesh."""
-        problem = poll_problem(context)
-        if problem is not None:
-            cls.poll_message_set(problem)
-            return False
-        return True
+        return poll_with_message(cls, poll_problem(context))
 
     def invoke(self, context, event):
         """Take the settings stored on the active mesh object, then execute."""
@@ -631,11 +638,7 @@ class CageOperator:
     @classmethod
     def poll(cls, context):
         """Object Mode, and a selected object with a cage."""
-        problem = cage_poll_problem(context)
-        if problem is not None:
-            cls.poll_message_set(problem)
-            return False
-        return True
+        return poll_with_message(cls, cage_poll_problem(context))
 
     def each_cage(self, context, action, done):
         """Call ``action(obj)`` once per cage of the selected objects, then report.
@@ -673,6 +676,20 @@ class OBJECT_OT_subdivision_shading_keep_result(CageOperator, bpy.types.Operator
         return self.each_cage(context, cage.keep_result, "Kept the subdivided mesh of")
 
 
+def edit_cage_poll_problem(context):
+    """Why Edit Cage (start or finish) cannot run, or None."""
+    obj = context.active_object
+    if obj is None or obj.type != 'MESH':
+        return "The active object is not a mesh"
+    if context.mode == 'EDIT_MESH':
+        if obj.subdivision_shading.editing_cage:
+            return None
+        return "Not editing a Subdivision Shading cage"
+    if context.mode != 'OBJECT' or cage.cage_of(obj) is None:
+        return "The active object has no cage (run Subdivision Shading first)"
+    return None
+
+
 class OBJECT_OT_subdivision_shading_edit_cage(bpy.types.Operator):
     """Edit the original mesh: restore the cage and enter Edit Mode; run again
     (Finish) to leave Edit Mode and re-apply the stored settings"""
@@ -684,19 +701,7 @@ class OBJECT_OT_subdivision_shading_edit_cage(bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         """The active object has a cage (Object Mode) or is being edited as one."""
-        obj = context.active_object
-        if obj is None or obj.type != 'MESH':
-            cls.poll_message_set("The active object is not a mesh")
-            return False
-        if context.mode == 'EDIT_MESH':
-            if obj.subdivision_shading.editing_cage:
-                return True
-            cls.poll_message_set("Not editing a Subdivision Shading cage")
-            return False
-        if context.mode != 'OBJECT' or cage.cage_of(obj) is None:
-            cls.poll_message_set("The active object has no cage (run Subdivision Shading first)")
-            return False
-        return True
+        return poll_with_message(cls, edit_cage_poll_problem(context))
 
     def execute(self, context):
         """Start editing the cage, or finish and re-apply."""

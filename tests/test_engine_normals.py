@@ -234,11 +234,16 @@ def test_flat_geometry_stays_on_the_coarse_faces_while_normals_are_smooth():
     assert np.unique(np.round(r.normals, 6), axis=0).shape[0] > 100
 
 
+def perturbed_icosahedron(seed):
+    """An icosahedron with randomly moved vertices: (positions, corner_verts, Topology)."""
+    positions, corner_verts, face_offsets = icosahedron()
+    positions = positions + np.random.default_rng(seed).normal(scale=0.2, size=positions.shape)
+    return positions, corner_verts, Topology(len(positions), corner_verts, face_offsets)
+
+
 def test_triangle_corner_angles_equal_the_general_per_corner_angles():
     from subdivision_shading.ops_subdiv import normals
-    positions, corner_verts, face_offsets = icosahedron()
-    positions = positions + np.random.default_rng(7).normal(scale=0.2, size=positions.shape)
-    topo = Topology(len(positions), corner_verts, face_offsets)
+    positions, corner_verts, topo = perturbed_icosahedron(7)
     xyz = normals._columns(positions)
     area = normals._face_area_columns(topo, xyz)
     twice_area = 2.0 * np.sqrt(area[0] ** 2 + area[1] ** 2 + area[2] ** 2)
@@ -250,9 +255,7 @@ def test_triangle_corner_angles_equal_the_general_per_corner_angles():
 
 def test_triangle_face_areas_equal_the_general_face_areas():
     from subdivision_shading.ops_subdiv import normals
-    positions, corner_verts, face_offsets = icosahedron()
-    positions = positions + np.random.default_rng(8).normal(scale=0.2, size=positions.shape)
-    topo = Topology(len(positions), corner_verts, face_offsets)
+    positions, corner_verts, topo = perturbed_icosahedron(8)
     xyz = normals._columns(positions)
     edges = normals._triangle_edges(topo, xyz)
     fast = [-0.5 * c for c in normals._cross(edges[0], edges[2])]
