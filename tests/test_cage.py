@@ -410,3 +410,23 @@ def test_progress_without_a_window_manager_does_nothing(addon):
     from subdivision_shading.operators import Progress
     with Progress(types.SimpleNamespace(), 3) as progress:
         progress.update(1)
+
+
+# --- odd states ----------------------------------------------------------------------------
+
+def test_a_deleted_cage_makes_the_next_run_start_from_the_current_mesh(addon):
+    obj = add_cube()
+    run(levels=1)
+    bpy.data.meshes.remove(obj.subdivision_shading.cage)
+    run(levels=1)
+    assert len(obj.data.polygons) == 96 and len(obj.subdivision_shading.cage.polygons) == 24
+
+
+def test_live_does_nothing_while_the_object_is_in_edit_mode(addon):
+    obj = add_cube()
+    run(levels=1)
+    bpy.ops.object.mode_set(mode='EDIT')
+    obj.subdivision_shading.live = True
+    obj.subdivision_shading.levels = 3
+    bpy.ops.object.mode_set(mode='OBJECT')
+    assert len(obj.data.polygons) == 24
