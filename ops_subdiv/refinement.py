@@ -143,6 +143,13 @@ def face_corner_pairs(topo, first=0, skip_end=0):
     size : same shape, int
         The size ``m`` of the face the pair lies in.
     """
+    uniform = _uniform_size(topo)
+    if uniform is not None:  # every face has m corners: the pairs follow a fixed pattern
+        steps = np.arange(first, uniform - skip_end, dtype=INDEX)
+        c = np.repeat(np.arange(topo.n_corners, dtype=INDEX), steps.size)
+        within = c % uniform
+        d = c - within + (within + np.tile(steps, topo.n_corners)) % uniform
+        return c, d, np.full(c.size, uniform, dtype=INDEX)
     sizes = topo.face_sizes[topo.corner_face]
     count = sizes - first - skip_end
     start = topo.face_offsets[topo.corner_face]

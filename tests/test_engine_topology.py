@@ -81,3 +81,18 @@ def test_loop_uv_seams_stay_linear():
     r = subdivide(p, cv, fo, scheme="LOOP", levels=2)
     assert np.allclose(r.interpolate_corners(uv, "PRESERVE_BOUNDARIES"),
                        r.interpolate_corners(uv, "NONE"), atol=1e-12)
+
+
+def test_face_corner_pairs_of_a_quad_mesh_match_the_general_rule():
+    from subdivision_shading.ops_subdiv import refinement
+    positions, corner_verts, face_offsets = quad_grid(3, 2)
+    topo = Topology(len(positions), corner_verts, face_offsets)
+    mixed = Topology(len(positions) + 1, np.concatenate([corner_verts, [1, 0, len(positions)]]),
+                     np.concatenate([face_offsets, [face_offsets[-1] + 3]]))
+    for first, skip_end in ((0, 0), (2, 0), (2, 1)):
+        fast = refinement.face_corner_pairs(topo, first, skip_end)
+        # the general rule, on the quads of a mesh that also has a triangle
+        general = refinement.face_corner_pairs(mixed, first, skip_end)
+        keep = general[0] < topo.n_corners
+        for got, want in zip(fast, general):
+            np.testing.assert_array_equal(got, want[keep])
