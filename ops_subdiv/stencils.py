@@ -97,20 +97,23 @@ class StencilTable:
         Returns
         -------
         (n_rows,) or (n_rows, k) float64 array
+            A (n_rows, k) result is column-major (Fortran order): every
+            column is one contiguous array, which is what the next level's
+            gathers and the normal computations read.
         """
         values = np.asarray(values, dtype=np.float64)
         if values.shape[0] != self.n_cols:
             raise ValueError(f"expected {self.n_cols} values, got {values.shape[0]}")
         if values.ndim == 1:
             return row_sums(self.rows, values[self.cols] * self.weights, self.n_rows)
-        out = np.empty((self.n_rows,) + values.shape[1:])
+        out = np.empty((values.shape[1], self.n_rows))
         gathered = scratch(self.nnz)
         for k in range(values.shape[1]):
-            column = np.ascontiguousarray(values[:, k])
+            column = np.ascontiguousarray(values[:, k])  # a view when column-major already
             np.take(column, self.cols, out=gathered, mode="clip")  # cols are valid
             gathered *= self.weights
-            out[:, k] = np.bincount(self.rows, weights=gathered, minlength=self.n_rows)
-        return out
+            out[k] = np.bincount(self.rows, weights=gathered, minlength=self.n_rows)
+        return out.T
 
     def row(self, r):
         """Columns and weights of one row, as a dict ``{column: weight}``
