@@ -22,6 +22,7 @@ way :mod:`.refinement` derives the connectivity.
 
 import numpy as np
 
+from .refinement import _uniform_size
 from .topology import INDEX
 
 UV_SMOOTH = ("NONE", "PRESERVE_BOUNDARIES")
@@ -66,45 +67,52 @@ def smooth_level(topo, ids, values):
         Some entries may be unused (the second side of a smooth edge).
     """
     c = np.arange(topo.n_corners, dtype=INDEX)
-    nxt, prv, face = topo.corner_next, topo.corner_prev, topo.corner_face
-    twin = topo.corner_twin
+    prv, twin = topo.corner_prev, topo.corner_twin
+    n_ids, width = values.shape
     val = values[ids]                                  # per corner
-    size = topo.face_sizes[:, None].astype(np.float64)
-    centroid = np.add.reduceat(val, topo.face_offsets[:-1], axis=0) / size
+    m = _uniform_size(topo)
+    if m is not None:  # every face has m corners (each level after the first): no gathers
+        per_face = val.reshape(-1, m, width)
+        val_next = per_face[:, np.r_[1:m, 0]].reshape(-1, width)
+        centroid = per_face.mean(axis=1)
+        corner_centroid = np.repeat(centroid, m, axis=0)
+    else:
+        val_next = val[topo.corner_next]
+        size = topo.face_sizes[:, None].astype(np.float64)
+        centroid = np.add.reduceat(val, topo.face_offsets[:-1], axis=0) / size
+        corner_centroid = centroid[topo.corner_face]
 
     # smooth half-edges carry the same values on both sides; a vertex touched by
     # a seam or a boundary keeps its value
     smooth, rough_vert = _smooth_half_edges(topo, ids)
 
-    # vertex points (one per parent face-varying vertex)
-    n_ids = values.shape[0]
-    vert_val = values.copy()
+    # vertex points (one per parent face-varying vertex): (n - 2)/n of itself plus
+    # 1/n^2 of every neighbour and face point, where no seam or boundary touches it
     inner = ~rough_vert[topo.corner_verts]
     n = topo.valence[topo.corner_verts].astype(np.float64)
-    share = (val[nxt] + centroid[face]) / (n * n)[:, None]
-    sums = np.zeros_like(values)
-    for k in range(values.shape[1]):
-        sums[:, k] = np.bincount(ids[inner], weights=share[inner, k], minlength=n_ids)
-    present = np.zeros(n_ids, dtype=bool)
-    present[ids[inner]] = True
-    inner_ids = np.flatnonzero(present)
-    nv = topo.valence[topo.corner_verts[_first_corner(ids, n_ids)[inner_ids]]].astype(np.float64)
-    vert_val[inner_ids] = ((nv - 2) / nv)[:, None] * values[inner_ids] + sums[inner_ids]
+    share = val_next + corner_centroid
+    share *= (inner / (n * n))[:, None]                # 0 at rough corners
+    sums = np.empty_like(values)
+    for k in range(width):
+        sums[:, k] = np.bincount(ids, weights=share[:, k], minlength=n_ids)
+    first = _first_corner(ids, n_ids)
+    smooth_id = inner[first]
+    nv = n[first]
+    vert_val = np.where(smooth_id[:, None], ((nv - 2) / nv)[:, None] * values + sums, values)
 
     # edge points: one slot per half-edge; a smooth edge's two sides share one
-    mid = 0.5 * (val + val[nxt])
-    edge_val = mid.copy()
-    s = np.flatnonzero(smooth)
-    edge_val[s] = 0.5 * mid[s] + 0.25 * (centroid[face[s]] + centroid[face[twin[s]]])
-    slot = c.copy()
-    ec = topo.edge_corners[topo.corner_edge[s]]
-    slot[s] = ec[:, 0]                                  # both sides use the edge's first half
+    edge_val = val + val_next
+    edge_val *= 0.5
+    opposite = np.where(smooth, twin, c)               # any valid corner where not smooth
+    inside = 0.5 * edge_val + 0.25 * (corner_centroid + corner_centroid[opposite])
+    edge_val = np.where(smooth[:, None], inside, edge_val)
+    slot = np.where(smooth, topo.edge_corners[topo.corner_edge, 0], c)  # the edge's first half
 
     # child corners: (vertex, edge of c, face, edge of prev c), as in refinement.quad_split
     child = np.empty((topo.n_corners, 4), dtype=INDEX)
     child[:, 0] = ids
     child[:, 1] = n_ids + slot
-    child[:, 2] = n_ids + topo.n_corners + face
+    child[:, 2] = n_ids + topo.n_corners + topo.corner_face
     child[:, 3] = n_ids + slot[prv]
     # slots of the second half of smooth edges stay unused: no compaction (sorting) needed
     return child.ravel(), np.concatenate([vert_val, edge_val, centroid])
