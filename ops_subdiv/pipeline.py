@@ -143,7 +143,9 @@ class SubdivisionResult:
 
         Returns
         -------
-        (C,) or (C, k) float64
+        (C,) or (C, k) float64; float32 with ``'PRESERVE_BOUNDARIES'``
+            The smoothing is computed in float32, the precision Blender
+            stores UV maps in and OpenSubdiv computes them in.
         """
         if uv_smooth not in UV_SMOOTH:
             raise SubdivisionError(
@@ -154,7 +156,7 @@ class SubdivisionResult:
         if key in cache:  # a redo, or a deformed cage with the same UVs
             return cache[key]
         if uv_smooth == "PRESERVE_BOUNDARIES" and self.settings.scheme != "BUTTERFLY":
-            out = smooth_corners(self.plan, values)
+            out = smooth_corners(self.plan, values, single=True)
         else:
             out = self.plan.per_corner(values)
             for level in self.levels:
