@@ -145,10 +145,11 @@ class StencilBuilder:
         """Add entries; ``weights`` may be a scalar or broadcast to ``rows``."""
         rows = np.asarray(rows, dtype=INDEX).ravel()
         cols = np.asarray(cols, dtype=INDEX).ravel()
+        # a scalar weight stays a broadcast view: build() writes it out once
         weights = np.broadcast_to(np.asarray(weights, dtype=np.float64), rows.shape)
         self._rows.append(rows)
         self._cols.append(cols)
-        self._weights.append(weights.ravel())
+        self._weights.append(weights)
 
     def build(self):
         """The collected entries as a :class:`StencilTable`."""
