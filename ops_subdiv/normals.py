@@ -28,7 +28,7 @@ def normalize(vectors, fallback=FALLBACK_NORMAL, in_place=False):
     in_place : bool
         Scale ``vectors`` itself when it is a float64 array (a caller's own
         temporary): no new (n, 3) array, which matters for large meshes
-        (every fresh array costs page faults).
+        (a fresh array costs its allocation and first touch).
 
     Returns
     -------

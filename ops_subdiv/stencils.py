@@ -26,8 +26,8 @@ def scratch(size):
     """A float64 work array of ``size`` entries, reused from call to call.
 
     Applying a table needs one temporary as long as the table; on a large
-    mesh a fresh one per column and level costs more in page faults than the
-    arithmetic.  The array grows as needed and is kept (per thread) until
+    mesh, allocating (and first touching) a fresh one per column and level
+    costs about as much as the multiplication it holds.  The array grows as needed and is kept (per thread) until
     :func:`release_scratch`.  Its contents are garbage.
     """
     buffer = getattr(_scratch, "buffer", None)
