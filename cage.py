@@ -152,17 +152,14 @@ def release(cage, objects):
             bpy.data.meshes.remove(cage)
 
 
-def sharing_objects(mesh, cage=None):
-    """Every object whose data is ``mesh`` (and, if given, whose cage is ``cage``)."""
-    return [obj for obj in bpy.data.objects if obj.data == mesh
-            and (cage is None or obj.subdivision_shading.cage == cage)]
+def sharing_objects(mesh, cages):
+    """Every object whose data is ``mesh`` and whose cage is one of ``cages``.
 
-
-def holders_after_run(mesh, old_cage):
-    """The objects a run's cage belongs to: every user of the written mesh
-    that had no cage or the run's own."""
+    ``cages`` may hold None: objects without a cage (a run's cage belongs to
+    every user of the written mesh that had none or the run's own).
+    """
     return [obj for obj in bpy.data.objects if obj.data == mesh
-            and obj.subdivision_shading.cage in (None, old_cage)]
+            and obj.subdivision_shading.cage in cages]
 
 
 def restore(obj):
@@ -184,7 +181,7 @@ def restore(obj):
     """
     cage = cage_of(obj)
     result = obj.data
-    objects = sharing_objects(result, cage)  # not users of the mesh with another cage
+    objects = sharing_objects(result, (cage,))  # not users of the mesh with another cage
     original_name = result.name
     others = _other_holders(cage, objects)
     restored = cage.copy() if others else cage
@@ -208,4 +205,4 @@ def keep_result(obj):
         A mesh object with a cage.
     """
     cage = cage_of(obj)
-    release(cage, sharing_objects(obj.data, cage))
+    release(cage, sharing_objects(obj.data, (cage,)))

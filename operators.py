@@ -437,7 +437,7 @@ def write_job(job, props, keep_cage=True):
             if obj.subdivision_shading != props:
                 copy_settings(props, obj.subdivision_shading)
         if keep_cage:  # the cage is the mesh's: every user of it gets it
-            cage.remember(cage.holders_after_run(job.mesh, job.cage), new_cage,
+            cage.remember(cage.sharing_objects(job.mesh, (None, job.cage)), new_cage,
                           cage.mesh_digest(job.output.positions, job.output.corner_verts),
                           job.signature)
         elif job.cage is not None:

@@ -103,18 +103,24 @@ class SubdivisionResult:
     def surface_normals(self):
         """(V, 3) float64: vertex normals of the refined geometry (see the class)."""
         if self._surface is None and self._surface_lazy:
-            self._surface, undefined = self._engine_surface_normals()
-            if undefined and _undefined_warning(undefined) not in self.warnings:
-                self.warnings = [*self.warnings, _undefined_warning(undefined)]
-            self._surface_lazy = False
+            warnings = list(self.warnings)
+            self._surface = self._engine_surface_normals(warnings)
+            self.warnings, self._surface_lazy = warnings, False
         return self._surface
 
-    def _engine_surface_normals(self):
-        """The engine's vertex normals of the refined mesh, and the count without one."""
+    def _engine_surface_normals(self, warnings):
+        """The engine's vertex normals of the refined mesh.
+
+        Vertices without one (see :func:`vertex_normals_checked`) add their
+        warning to the list ``warnings``, once.
+        """
         weighting = self.settings.normal_weighting
         topo, where = self.plan.normal_space(len(self.plan.levels))
-        return vertex_normals_checked(topo, self.positions[where],
-                                      "ANGLE" if weighting == "CUSTOM" else weighting)
+        surface, undefined = vertex_normals_checked(
+            topo, self.positions[where], "ANGLE" if weighting == "CUSTOM" else weighting)
+        if undefined and _undefined_warning(undefined) not in warnings:
+            warnings.append(_undefined_warning(undefined))
+        return surface
 
     @property
     def corner_normals(self):
@@ -188,9 +194,7 @@ class SubdivisionResult:
             return replace(self, _surface=None, _surface_lazy=True, warnings=warnings,
                            normals=self.subdivided_normals, split_corner_normals=None)
         else:
-            surface, undefined = self._engine_surface_normals()
-            if undefined and _undefined_warning(undefined) not in warnings:
-                warnings.append(_undefined_warning(undefined))
+            surface = self._engine_surface_normals(warnings)
         return self._blended(_surface=surface, _surface_lazy=False, warnings=warnings)
 
     def _blended(self, **changes):
