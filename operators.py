@@ -440,15 +440,16 @@ def write_job(job, props, keep_cage=True):
             cage.remember(cage.sharing_objects(job.mesh, (None, job.cage)), new_cage,
                           cage.mesh_digest(job.output.positions, job.output.corner_verts),
                           job.signature)
-        elif job.cage is not None:
-            cage.release(job.cage, job.objects)
+        elif job.cage is not None:  # every user of the mesh, as when it was made
+            cage.release(job.cage, cage.sharing_objects(job.mesh, (job.cage,)))
 
 
 def plan(objects, props, messages, limit=preferences.DEFAULT_MAX_FACES, progress=None):
     """Phase one: check and compute every selected mesh, writing nothing.
 
-    ``limit`` is the largest output (faces) allowed for one mesh;
-    ``progress(step)`` is called after each computed mesh (steps 1, 2, ...).
+    ``limit`` is the largest output (faces) allowed for one mesh.
+    ``progress`` (a :class:`Progress`) is begun with two steps per mesh, one
+    to compute and one to write, and advanced after each computed mesh.
 
     Returns
     -------
@@ -472,28 +473,35 @@ def plan(objects, props, messages, limit=preferences.DEFAULT_MAX_FACES, progress
         raise Cancel("No selected mesh has faces")
     for job in jobs:
         check_job(job, settings, limit)
+    if progress is not None:
+        progress.begin(2 * len(jobs))
     for step, job in enumerate(jobs, start=1):
         compute_job(job, settings, props, messages)
         note_context(job, settings, messages)
         if progress is not None:
-            progress(step)
+            progress.update(step)
     return jobs
 
 
 class Progress:
     """The window manager's progress indicator over a run's steps.
 
-    A context manager; does nothing without a window manager (headless).
+    A context manager: :meth:`begin` shows it once the number of steps is
+    known, leaving the block ends it.  Does nothing without a window manager.
     """
 
-    def __init__(self, context, total):
+    def __init__(self, context):
         self.wm = getattr(context, "window_manager", None)
-        self.total = total
+        self.total = None
 
     def __enter__(self):
-        if self.wm is not None:
-            self.wm.progress_begin(0, self.total)
         return self
+
+    def begin(self, total):
+        """Show the indicator for ``total`` steps."""
+        self.total = total
+        if self.wm is not None:
+            self.wm.progress_begin(0, total)
 
     def update(self, step):
         """Show ``step`` of the total."""
@@ -501,7 +509,7 @@ class Progress:
             self.wm.progress_update(step)
 
     def __exit__(self, *exc):
-        if self.wm is not None:
+        if self.wm is not None and self.total is not None:
             self.wm.progress_end()
         return False
 
@@ -533,11 +541,10 @@ def apply(context, objects, props, keep_cage=True):
 
 def _apply(context, objects, props, keep_cage, messages):
     """:func:`apply` without the clean-up."""
-    # computing is most of the work; writing is counted as one step per mesh
-    with Progress(context, 2 * len(objects)) as progress:
+    with Progress(context) as progress:
         try:
             jobs = plan(objects, props, messages, preferences.max_output_faces(context),
-                        progress.update)
+                        progress)
         except Cancel as error:
             messages.append(('ERROR', str(error)))
             return False, ordered_reports(messages)

@@ -157,6 +157,16 @@ def test_after_keep_result_a_run_subdivides_the_result(addon):
     assert len(obj.data.polygons) == 96
 
 
+def test_keep_cage_off_releases_the_cage_of_every_user_of_the_mesh(addon):
+    first = add_cube("First")
+    second = bpy.data.objects.new("Second", first.data)
+    bpy.context.collection.objects.link(second)
+    select_only(first)
+    run(levels=1)
+    run(levels=1, keep_cage=False)
+    assert second.subdivision_shading.cage is None and cage_meshes() == []
+
+
 def test_keep_cage_off_on_a_second_run_releases_the_cage(addon):
     obj = add_cube()
     run(levels=1)
@@ -387,9 +397,9 @@ def test_a_run_over_two_objects_reports_progress_to_the_end(addon, monkeypatch):
     steps = []
 
     class Recording(operators.Progress):
-        def __enter__(self):
-            steps.append(("begin", self.total))
-            return super().__enter__()
+        def begin(self, total):
+            steps.append(("begin", total))
+            super().begin(total)
 
         def update(self, step):
             steps.append(step)
@@ -404,11 +414,30 @@ def test_a_run_over_two_objects_reports_progress_to_the_end(addon, monkeypatch):
     assert steps == [("begin", 4), 1, 2, 3, 4, "end"]
 
 
+def test_progress_counts_meshes_not_selected_objects(addon, monkeypatch):
+    from subdivision_shading import operators
+    totals = []
+
+    class Recording(operators.Progress):
+        def begin(self, total):
+            totals.append(total)
+            super().begin(total)
+    monkeypatch.setattr(operators, "Progress", Recording)
+    first = add_cube("First")
+    second = bpy.data.objects.new("Second", first.data)  # the same mesh
+    bpy.context.collection.objects.link(second)
+    bpy.ops.object.camera_add()
+    select_only(first, second, bpy.context.object)
+    run(levels=1)
+    assert totals == [2]  # one mesh: computed, written
+
+
 def test_progress_without_a_window_manager_does_nothing(addon):
     import types
 
     from subdivision_shading.operators import Progress
-    with Progress(types.SimpleNamespace(), 3) as progress:
+    with Progress(types.SimpleNamespace()) as progress:
+        progress.begin(3)
         progress.update(1)
 
 
