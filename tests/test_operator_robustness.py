@@ -6,27 +6,16 @@ import bpy  # before numpy
 import numpy as np
 import pytest
 
+from bpy_helpers import add_mesh_object
 from meshes import read_obj
 from objfile import faces_of
 
 pytestmark = pytest.mark.usefixtures("clean_scene")
 
 
-def mesh_object(name, positions, faces):
-    mesh = bpy.data.meshes.new(name)
-    mesh.from_pydata([tuple(map(float, p)) for p in positions], [], faces)
-    obj = bpy.data.objects.new(name, mesh)
-    bpy.context.collection.objects.link(obj)
-    for other in bpy.context.selected_objects:
-        other.select_set(False)
-    obj.select_set(True)
-    bpy.context.view_layer.objects.active = obj
-    return obj
-
-
 def from_file(name):
     p, cv, fo = read_obj(name)
-    return mesh_object(name, p, faces_of(cv, fo))
+    return add_mesh_object(name, p, faces_of(cv, fo))
 
 
 def cone(k):
@@ -34,7 +23,7 @@ def cone(k):
     ring = [(np.cos(a), np.sin(a), 0.0) for a in angles]
     faces = [(0, 1 + i, 1 + (i + 1) % k) for i in range(k)]
     faces += [(k + 1, 1 + (i + 1) % k, 1 + i) for i in range(k)]
-    return mesh_object("pole", [(0, 0, 1)] + ring + [(0, 0, -1)], faces)
+    return add_mesh_object("pole", [(0, 0, 1)] + ring + [(0, 0, -1)], faces)
 
 
 def scaled_cube(scale):
@@ -53,9 +42,9 @@ CASES = {
     "flipped winding": (lambda: from_file("nonoriented_edge.obj"), "opposite winding"),
     "touching holes": (lambda: from_file("grid_holes.obj"), "non-manifold mesh cut"),
     "edge with three faces": (lambda: from_file("nonmanifold_edge.obj"), "more than two faces"),
-    "duplicate face": (lambda: mesh_object("dup", [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)],
+    "duplicate face": (lambda: add_mesh_object("dup", [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)],
                                            [(0, 1, 2), (0, 2, 3), (1, 2, 0)]), "duplicate face"),
-    "zero-area face": (lambda: mesh_object("flat", [(0, 0, 0), (1, 0, 0), (2, 0, 0), (1, 1, 0)],
+    "zero-area face": (lambda: add_mesh_object("flat", [(0, 0, 0), (1, 0, 0), (2, 0, 0), (1, 1, 0)],
                                            [(0, 1, 3), (0, 2, 1)]), None),
     "64-valent pole": (lambda: cone(64), None),
     "tiny cube": (lambda: scaled_cube(1e-8), None),
