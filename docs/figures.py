@@ -62,14 +62,23 @@ def render_row(cam, objects_and_labels, band=False):
 
 # --- the figures ------------------------------------------------------------------
 
-def character_scene():
-    """Scene, glossy material and camera for the Kenney character."""
+def studio_scene(color, roughness, target, direction, distance):
+    """A new scene with one glossy material, a camera on ``target`` and the studio lights.
+
+    Returns
+    -------
+    material, camera
+    """
     new_scene()
-    mat = S.glossy_material(color=(0.55, 0.3, 0.12), roughness=0.15)
-    target = (0, 0, 0.2)
-    cam = S.camera(target=target, direction=(0.45, -1, 0.3), distance=4.2)
+    mat = S.glossy_material(color=color, roughness=roughness)
+    cam = S.camera(target=target, direction=direction, distance=distance)
     S.studio_lights(cam, target)
     return mat, cam
+
+
+def character_scene():
+    """Scene, glossy material and camera for the Kenney character."""
+    return studio_scene((0.55, 0.3, 0.12), 0.15, (0, 0, 0.2), (0.45, -1, 0.3), 4.2)
 
 
 def fig1_character():
@@ -86,10 +95,7 @@ def fig1_character():
 
 def fig2_cylinder():
     """Fig. 2: Catmull-Clark cylinder: surface normals | angle between the fields | subdivided."""
-    new_scene()
-    mat = S.glossy_material(color=(0.2, 0.3, 0.55), roughness=0.15)
-    cam = S.camera(target=(0, 0, 0.1), direction=(0.25, -1, 0.9), distance=4.9)
-    S.studio_lights(cam, (0, 0, 0.1))
+    mat, cam = studio_scene((0.2, 0.3, 0.55), 0.15, (0, 0, 0.1), (0.25, -1, 0.9), 4.9)
 
     def cylinder(name, **settings):
         mesh = S.mesh_from_arrays(name, *S.capped_cylinder(sides=8))
@@ -108,10 +114,7 @@ def fig2_cylinder():
 
 def fig3_boundary():
     """Fig. 3: an open mesh (the hand, open at the wrist), Loop and Butterfly."""
-    new_scene()
-    mat = S.glossy_material(color=(0.55, 0.35, 0.27), roughness=0.2)
-    cam = S.camera(target=(0.0, 0, 0), direction=(-0.35, -1, 0.45), distance=3.8)
-    S.studio_lights(cam)
+    mat, cam = studio_scene((0.55, 0.35, 0.27), 0.2, (0.0, 0, 0), (-0.35, -1, 0.45), 3.8)
     pairs = []
     for scheme, title in (("LOOP", "Loop"), ("BUTTERFLY", "Butterfly")):
         for factor, what in ((0.0, "surface"), (1.0, "subdiv. shading")):
@@ -143,12 +146,7 @@ def spot(name, material, subdivide=True, **settings):
 
 def spot_scene(roughness=0.15, distance=4.1):
     """Scene, glossy material and camera for Spot."""
-    new_scene()
-    mat = S.glossy_material(color=(0.45, 0.45, 0.43), roughness=roughness)
-    target = (0, 0, 0.05)
-    cam = S.camera(target=target, direction=(-1, -0.55, 0.3), distance=distance)
-    S.studio_lights(cam, target)
-    return mat, cam
+    return studio_scene((0.45, 0.45, 0.43), roughness, (0, 0, 0.05), (-1, -0.55, 0.3), distance)
 
 
 def fig5_blend():
@@ -220,11 +218,7 @@ def primitive_with_flat_edges(kind, name, material, **kw):
 def fig_hard_surface():
     """Hard-surface meshes: creases shape a cube; sharp edges keep a creased rim hard."""
     import numpy as np
-    new_scene()
-    mat = S.glossy_material(color=(0.6, 0.62, 0.66), roughness=0.2)
-    target = (0, 0, 0)
-    cam = S.camera(target=target, direction=(0.9, -1, 0.7), distance=5.2)
-    S.studio_lights(cam, target)
+    mat, cam = studio_scene((0.6, 0.62, 0.66), 0.2, (0, 0, 0), (0.9, -1, 0.7), 5.2)
 
     def creased(obj, crease, sharp=None, **settings):
         mesh = obj.data
