@@ -242,15 +242,10 @@ def _shown(value):
 
 def _help(spec):
     """Help text: the property's description, default and range."""
-    text = spec.description.rstrip(".")
-    if spec.kind != 'BOOLEAN':
-        text += f" (default: {_shown(spec.default)}"
-        if spec.kind in {'INT', 'FLOAT'}:
-            text += f"; {_shown(spec.minimum)} to {_shown(spec.maximum)}"
-        text += ")"
-    else:
-        text += f" (default: {_shown(spec.default)})"
-    return text.replace("%", "%%")
+    text = f"{spec.description.rstrip('.')} (default: {_shown(spec.default)}"
+    if spec.kind in {'INT', 'FLOAT'}:
+        text += f"; {_shown(spec.minimum)} to {_shown(spec.maximum)}"
+    return (text + ")").replace("%", "%%")
 
 
 def _dest(spec):
