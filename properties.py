@@ -320,11 +320,6 @@ class SettingsMixin:
     )
 
 
-def _is_mesh(_props, mesh):
-    """Poll of ``cage``: any mesh datablock."""
-    return isinstance(mesh, bpy.types.Mesh)
-
-
 class SubdivisionShadingSettings(SettingsMixin, bpy.types.PropertyGroup):
     """Subdivision Shading settings stored on an object (last used or to use),
     and its cage (see cage.py)."""
@@ -342,7 +337,6 @@ class SubdivisionShadingSettings(SettingsMixin, bpy.types.PropertyGroup):
         type=bpy.types.Mesh,
         name="Cage",
         description="The original mesh this object was subdivided from",
-        poll=_is_mesh,
         options={'HIDDEN'},
     )
     result_digest: StringProperty(
