@@ -22,7 +22,7 @@ way :mod:`.refinement` derives the connectivity.
 
 import numpy as np
 
-from .refinement import _uniform_size
+from .refinement import uniform_face_size
 from .topology import INDEX
 
 UV_SMOOTH = ("NONE", "PRESERVE_BOUNDARIES")
@@ -70,7 +70,7 @@ def smooth_level(topo, ids, values):
     prv, twin = topo.corner_prev, topo.corner_twin
     n_ids, width = values.shape
     val = values[ids]                                  # per corner
-    m = _uniform_size(topo)
+    m = uniform_face_size(topo)
     if m is not None:  # every face has m corners (each level after the first): no gathers
         per_face = val.reshape(-1, m, width)
         val_next = per_face[:, np.r_[1:m, 0]].reshape(-1, width)

@@ -9,6 +9,7 @@ Buss & Fillmore (2001) that the paper describes in §3.
 
 import numpy as np
 
+from .refinement import uniform_face_size
 from .stencils import row_sums
 
 NORMAL_WEIGHTING = ("ANGLE", "AREA", "UNIFORM")
@@ -74,24 +75,19 @@ def _face_area_columns(topo, xyz):
     ``(p2 - p0) x (p3 - p1) / 2``, other polygons Newell's sum about the face
     centroid; all three equal the vector area of the polygon.
     """
-    sizes = topo.face_sizes
-    if sizes.size and sizes.min() == sizes.max() and sizes[0] in (3, 4):
-        q = topo.corner_verts.reshape(-1, sizes[0])
-        if sizes[0] == 3:
+    size = uniform_face_size(topo)
+    if size is not None:
+        q = topo.corner_verts.reshape(-1, size)
+        if size == 3:
             a = _cross(_diff(xyz, q[:, 1], q[:, 0]), _diff(xyz, q[:, 2], q[:, 0]))
         else:
             a = _cross(_diff(xyz, q[:, 2], q[:, 0]), _diff(xyz, q[:, 3], q[:, 1]))
         return tuple(0.5 * c for c in a)
-    starts, cf = topo.face_offsets[:-1], topo.corner_face
+    starts, cf, sizes = topo.face_offsets[:-1], topo.corner_face, topo.face_sizes
     rel = tuple(c[topo.corner_verts] for c in xyz)
     rel = tuple(c - (np.add.reduceat(c, starts) / sizes)[cf] for c in rel)
     nxt = tuple(c[topo.corner_next] for c in rel)
     return tuple(0.5 * np.add.reduceat(c, starts) for c in _cross(rel, nxt))
-
-
-def _is_triangle_mesh(topo):
-    sizes = topo.face_sizes
-    return bool(sizes.size) and sizes.min() == 3 and sizes.max() == 3
 
 
 def _triangle_edges(topo, xyz):
@@ -175,7 +171,7 @@ def vertex_normals_checked(topo, positions, weighting="ANGLE"):
     if weighting not in NORMAL_WEIGHTING:
         raise ValueError(f"unknown normal weighting {weighting!r}")
     xyz = _columns(positions)
-    triangles = _is_triangle_mesh(topo)
+    triangles = uniform_face_size(topo) == 3
     if triangles:  # one gather per corner serves the areas and the angles
         edges = _triangle_edges(topo, xyz)
         area = tuple(-0.5 * c for c in _cross(edges[0], edges[2]))  # (p1-p0) x (p2-p0) / 2

@@ -94,7 +94,7 @@ class Refinement:
         """
         v = np.asarray(values, dtype=np.float64)
         topo = self.parent
-        size = _uniform_size(topo)
+        size = uniform_face_size(topo)
         if size is None:
             return self.corners.apply(v)
         here, nxt, prev = v, v[topo.corner_next], v[topo.corner_prev]
@@ -115,7 +115,7 @@ class Refinement:
             self.parent)
 
 
-def _uniform_size(topo):
+def uniform_face_size(topo):
     """The face size when every face has it and it is 3 or 4, else None."""
     sizes = topo.face_sizes
     if sizes.size and sizes[0] in (3, 4) and np.all(sizes == sizes[0]):
@@ -143,7 +143,7 @@ def face_corner_pairs(topo, first=0, skip_end=0):
     size : same shape, int
         The size ``m`` of the face the pair lies in.
     """
-    uniform = _uniform_size(topo)
+    uniform = uniform_face_size(topo)
     if uniform is not None:  # every face has m corners: the pairs follow a fixed pattern
         steps = np.arange(first, uniform - skip_end, dtype=INDEX)
         c = np.repeat(np.arange(topo.n_corners, dtype=INDEX), steps.size)
