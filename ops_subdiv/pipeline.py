@@ -590,8 +590,6 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
             normals = normalize(plan.per_vertex(
                 _per_vertex(base_normals, plan.n_input_verts, "base_normals", 3)))
             normals = normals[plan.normal_space(0)[1]]
-    surface_weighting = ("ANGLE" if settings.normal_weighting == "CUSTOM"
-                         else settings.normal_weighting)
     iterations = n_opposed = n_cancelled = undefined = 0
     for depth in range(settings.levels + 1):
         if depth == settings.normal_level and settings.normal_weighting != "CUSTOM":

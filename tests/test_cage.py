@@ -20,6 +20,14 @@ def cage_meshes():
     return [mesh for mesh in bpy.data.meshes if mesh.name.endswith(" (cage)")]
 
 
+def two_cubes_sharing_a_mesh():
+    """Objects "First" and "Second" with one mesh between them."""
+    first = add_cube("First")
+    second = bpy.data.objects.new("Second", first.data)
+    bpy.context.collection.objects.link(second)
+    return first, second
+
+
 # --- first run ----------------------------------------------------------------------
 
 def test_first_run_keeps_the_original_as_a_cage_with_a_fake_user(addon):
@@ -112,9 +120,7 @@ def test_restore_cage_keeps_the_settings(addon):
 
 
 def test_restore_cage_restores_every_object_sharing_the_mesh(addon):
-    first = add_cube("First")
-    second = bpy.data.objects.new("Second", first.data)
-    bpy.context.collection.objects.link(second)
+    first, second = two_cubes_sharing_a_mesh()
     select_only(first, second)
     run(levels=1)
     select_only(first)
@@ -158,9 +164,7 @@ def test_after_keep_result_a_run_subdivides_the_result(addon):
 
 
 def test_keep_cage_off_releases_the_cage_of_every_user_of_the_mesh(addon):
-    first = add_cube("First")
-    second = bpy.data.objects.new("Second", first.data)
-    bpy.context.collection.objects.link(second)
+    first, second = two_cubes_sharing_a_mesh()
     select_only(first)
     run(levels=1)
     run(levels=1, keep_cage=False)
@@ -368,9 +372,7 @@ def test_panel_shows_a_live_error(addon):
 
 
 def test_every_user_of_a_subdivided_mesh_gets_its_cage(addon):
-    first = add_cube("First")
-    second = bpy.data.objects.new("Second", first.data)
-    bpy.context.collection.objects.link(second)
+    first, second = two_cubes_sharing_a_mesh()
     select_only(first)
     run(levels=1)
     assert second.subdivision_shading.cage == first.subdivision_shading.cage
@@ -423,9 +425,7 @@ def test_progress_counts_meshes_not_selected_objects(addon, monkeypatch):
             totals.append(total)
             super().begin(total)
     monkeypatch.setattr(operators, "Progress", Recording)
-    first = add_cube("First")
-    second = bpy.data.objects.new("Second", first.data)  # the same mesh
-    bpy.context.collection.objects.link(second)
+    first, second = two_cubes_sharing_a_mesh()
     bpy.ops.object.camera_add()
     select_only(first, second, bpy.context.object)
     run(levels=1)
