@@ -71,6 +71,9 @@ def read_corner_normals(mesh):
 def read_vertex_normals(mesh):
     """The mesh's vertex normals.
 
+    On Blender 4.5+ these are the custom normals where a point-domain
+    ``custom_normal`` attribute exists; see :func:`read_surface_normals`.
+
     Parameters
     ----------
     mesh : bpy.types.Mesh
@@ -80,6 +83,23 @@ def read_vertex_normals(mesh):
     (V, 3) float32 array
     """
     return _read_vectors(mesh.vertex_normals, len(mesh.vertices))
+
+
+def read_surface_normals(mesh):
+    """The vertex normals of the mesh's geometry, for custom normals that replace
+    the present ones.
+
+    Blender 4.5+ returns a point-domain ``custom_normal`` attribute as the
+    vertex normals, so a mesh that already has custom normals (an earlier
+    run's) first loses that attribute: the caller is about to write new ones.
+
+    Returns
+    -------
+    (V, 3) float32 array
+    """
+    if has_attribute_custom_normals():
+        _remove_custom_normal_attribute(mesh)
+    return read_vertex_normals(mesh)
 
 
 def _remove_custom_normal_attribute(mesh):

@@ -288,7 +288,9 @@ def cached_subdivide(mesh_input, settings, base_normals, blend_weights):
     previous = RESULTS.result(key[1])
     if previous is not None:
         return previous.reblend(settings.blend_factor, settings.blend_source,
-                                blend_weights, settings.blend_interpolation), key
+                                blend_weights, settings.blend_interpolation,
+                                defer_surface=settings.normal_weighting
+                                in BLENDER_SURFACE_WEIGHTINGS), key
     # Blender's vertex normals serve as surface normals unless sharp edges split them
     defer = settings.normal_weighting in BLENDER_SURFACE_WEIGHTINGS and sharp is None
     result = subdivide(mesh_input.positions, mesh_input.corner_verts,
@@ -301,11 +303,16 @@ def cached_subdivide(mesh_input, settings, base_normals, blend_weights):
 def finish_with_blender_normals(mesh, result):
     """Complete a deferred result with Blender's vertex normals of ``mesh``.
 
-    Blender's vertex normals are angle-weighted like the engine's
-    ``'ANGLE'``; where Blender has no unit normal (degenerate faces) the
-    engine computes all of them instead, with its documented fallbacks.
+    ``mesh`` holds the result's geometry and is about to get the result's
+    custom normals (any it has are dropped first).  The default blend needs
+    no surface normals and reads none.  Blender's vertex normals are
+    angle-weighted like the engine's ``'ANGLE'``; where Blender has no unit
+    normal (degenerate faces) the engine computes all of them instead, with
+    its documented fallbacks.
     """
-    surface = compat.read_vertex_normals(mesh)
+    if not result.needs_surface_normals:  # the default blend: Blender's normals are not read
+        return result.finish(None)
+    surface = compat.read_surface_normals(mesh)
     squared = np.einsum("ij,ij->i", surface, surface)
     if not np.all(np.abs(squared - 1.0) < 2e-3):  # |n| within about 1e-3 of 1
         return result.finish(None)

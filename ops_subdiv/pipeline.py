@@ -188,8 +188,7 @@ class SubdivisionResult:
         warnings = list(self.warnings)
         if surface_normals is not None:
             surface = normalize(surface_normals)
-        elif self.plan.sharp is None and is_identity_blend(self.settings.blend_factor,
-                                                           self.blend_weights):
+        elif not self.needs_surface_normals:
             # the final normals are the subdivided ones: surface normals only on demand
             return replace(self, _surface=None, _surface_lazy=True, warnings=warnings,
                            normals=self.subdivided_normals, split_corner_normals=None)
@@ -220,11 +219,19 @@ class SubdivisionResult:
         return replace(r, normals=normalize(summed), split_corner_normals=corner)
 
     def reblend(self, blend_factor=None, blend_source=None, blend_weights=None,
-                blend_interpolation=None):
+                blend_interpolation=None, defer_surface=False):
         """The same subdivision with other blend settings, without subdividing again.
 
         Only the blend weights and the final normals are recomputed (paper
         §4.2); positions, subdivided and surface normals are reused.
+
+        Parameters
+        ----------
+        defer_surface : bool
+            If the surface normals have not been computed yet (the default
+            blend needs none), leave them and the final normals to the
+            caller, as :func:`evaluate` does: ``normals`` is None until
+            :meth:`finish`.
 
         Returns
         -------
@@ -235,7 +242,17 @@ class SubdivisionResult:
                    if v is not None}
         settings = replace(self.settings, **changes)
         b = carry_blend_weights(self.plan, settings, blend_weights)
+        if defer_surface and self._surface is None and self.plan.sharp is None:
+            return replace(self, settings=settings, blend_weights=b, normals=None,
+                           _surface_lazy=False, split_corner_normals=None)
         return self._blended(settings=settings, blend_weights=b)
+
+    @property
+    def needs_surface_normals(self):
+        """Whether :meth:`finish` needs surface normals for the final ones
+        (False for the default blend, which leaves the subdivided normals)."""
+        return self.plan.sharp is not None or not is_identity_blend(
+            self.settings.blend_factor, self.blend_weights)
 
     def interpolate_vertices(self, values, rule="LINEAR"):
         """Carry per-vertex data to the refined vertices.

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from bpy_helpers import (
     add_cube,
+    assert_normals_close,
     corner_normals,
     positions,
     run,
@@ -322,6 +323,28 @@ def test_a_rerun_on_a_deformed_cage_writes_the_new_positions_and_normals(addon):
     run(levels=2, blend_factor=0.0)  # from the deformed cage: positions only
     np.testing.assert_allclose(positions(obj.data), positions(fresh.data), atol=1e-6)
     np.testing.assert_allclose(corner_normals(obj.data), corner_normals(fresh.data), atol=1e-5)
+
+
+def test_a_deformed_cage_blends_with_the_new_geometry_s_normals(addon):
+    obj = add_cube()
+    run(levels=2, blend_factor=0.5)
+    obj.subdivision_shading.cage.vertices[0].co.x += 0.3
+    run(levels=2, blend_factor=0.5)  # its mesh still has the first run's custom normals
+    addon.operators.RESULTS.clear()  # the fresh run below computes everything anew
+    fresh = add_cube("Fresh")
+    fresh.data.vertices[0].co.x += 0.3
+    run(levels=2, blend_factor=0.5)
+    assert_normals_close(corner_normals(obj.data), corner_normals(fresh.data))
+
+
+def test_live_blend_after_the_default_blend_matches_a_fresh_run(addon):
+    obj = add_cube()
+    obj.subdivision_shading.live = True  # the default blend: no surface normals computed
+    obj.subdivision_shading.blend_factor = 0.3
+    addon.operators.RESULTS.clear()
+    fresh = add_cube("Fresh")
+    run(levels=obj.subdivision_shading.levels, blend_factor=0.3)
+    assert_normals_close(corner_normals(obj.data), corner_normals(fresh.data))
 
 
 # --- the panel --------------------------------------------------------------------------
