@@ -49,6 +49,7 @@ from .errors import SubdivisionError, first_indices
 from .creases import VertexMix
 from .loop import require_triangles
 from .refinement import triangle_split
+from .clock import NO_CLOCK
 from .stencils import StencilBuilder
 from .topology import INDEX
 
@@ -165,7 +166,7 @@ def _add_extraordinary(b, topo, rows, starts, scale):
                 f"{first_indices(np.unique(bad))} form more than one fan")
 
 
-def refine(topo, edge_sharpness=None, vertex_sharpness=None):
+def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
     """One level of modified Butterfly subdivision.
 
     Parameters
@@ -179,6 +180,9 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None):
         smooth point by its sharpness.  Butterfly interpolates, so vertex
         sharpness changes nothing.
 
+    clock : Clock, optional
+        Times the split as ``'topology'`` and the masks as ``'stencils'``
+        (:mod:`.clock`).
     Returns
     -------
     Refinement
@@ -192,38 +196,40 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None):
         vertex do not form a single fan.
     """
     require_triangles(topo, "Butterfly")
-    level = triangle_split(topo)
-    v, e = topo.n_verts, topo.n_edges
-    b = StencilBuilder(v + e, v)
-    b.add(np.arange(v), np.arange(v), 1.0)
-    rows = v + np.arange(e, dtype=INDEX)
-    cv = topo.corner_verts
-    es = np.zeros(e) if edge_sharpness is None else np.asarray(edge_sharpness, dtype=np.float64)
-    hard = topo.boundary_edge | (es >= 1.0)
-    w = np.where(topo.boundary_edge, 1.0, np.minimum(es, 1.0))
+    with clock("topology"):
+        level = triangle_split(topo)
+    with clock("stencils"):
+        v, e = topo.n_verts, topo.n_edges
+        b = StencilBuilder(v + e, v)
+        b.add(np.arange(v), np.arange(v), 1.0)
+        rows = v + np.arange(e, dtype=INDEX)
+        cv = topo.corner_verts
+        es = np.zeros(e) if edge_sharpness is None else np.asarray(edge_sharpness, dtype=np.float64)
+        hard = topo.boundary_edge | (es >= 1.0)
+        w = np.where(topo.boundary_edge, 1.0, np.minimum(es, 1.0))
 
-    # boundary and crease edges: the 4-point rule along their chain
-    crease = np.flatnonzero(w > 0)
-    _add_four_point(b, topo, rows[crease], topo.edges[crease], hard, w[crease])
+        # boundary and crease edges: the 4-point rule along their chain
+        crease = np.flatnonzero(w > 0)
+        _add_four_point(b, topo, rows[crease], topo.edges[crease], hard, w[crease])
 
-    # smooth (and partly sharp) interior edges
-    inner = np.flatnonzero(w < 1.0)
-    keep = 1.0 - w[inner]
-    h0, h1 = topo.edge_corners[inner, 0], topo.edge_corners[inner, 1]
-    hard_count = np.bincount(topo.edges[hard].ravel(), minlength=v)
-    extra = (hard_count == 0) & (topo.valence != 6)
-    x0, x1 = extra[cv[h0]], extra[cv[h1]]
-    regular = ~(x0 | x1)
-    r = rows[inner[regular]]
-    for h in (h0[regular], h1[regular]):
-        b.add(r, cv[h], 0.5 * keep[regular])
-        b.add(r, cv[topo.corner_prev[h]], 0.125 * keep[regular])
-        _add_wings(b, topo, r, h, hard, keep[regular])
-    both = x0 & x1
-    for x, hh in ((x0, h0), (x1, h1)):
-        scale = np.where(both[x], 0.5, 1.0) * keep[x]
-        _add_extraordinary(b, topo, rows[inner[x]], hh[x], scale)
+        # smooth (and partly sharp) interior edges
+        inner = np.flatnonzero(w < 1.0)
+        keep = 1.0 - w[inner]
+        h0, h1 = topo.edge_corners[inner, 0], topo.edge_corners[inner, 1]
+        hard_count = np.bincount(topo.edges[hard].ravel(), minlength=v)
+        extra = (hard_count == 0) & (topo.valence != 6)
+        x0, x1 = extra[cv[h0]], extra[cv[h1]]
+        regular = ~(x0 | x1)
+        r = rows[inner[regular]]
+        for h in (h0[regular], h1[regular]):
+            b.add(r, cv[h], 0.5 * keep[regular])
+            b.add(r, cv[topo.corner_prev[h]], 0.125 * keep[regular])
+            _add_wings(b, topo, r, h, hard, keep[regular])
+        both = x0 & x1
+        for x, hh in ((x0, h0), (x1, h1)):
+            scale = np.where(both[x], 0.5, 1.0) * keep[x]
+            _add_extraordinary(b, topo, rows[inner[x]], hh[x], scale)
 
-    level.stencil = b.build()
-    VertexMix(topo, edge_sharpness, vertex_sharpness).pass_down(level, topo)
+        level.stencil = b.build()
+        VertexMix(topo, edge_sharpness, vertex_sharpness).pass_down(level, topo)
     return level

@@ -28,12 +28,14 @@ import numpy as np
 from .errors import SubdivisionError
 from .refinement import face_corner_pairs, quad_split
 from .creases import VertexMix
+from .clock import NO_CLOCK
 from .stencils import StencilBuilder
 
 BOUNDARY_SMOOTH = ("ALL", "PRESERVE_CORNERS")
 
 
-def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=None):
+def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=None,
+           clock=NO_CLOCK):
     """One level of Catmull-Clark subdivision, with semi-sharp creases.
 
     Parameters
@@ -47,6 +49,9 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
     vertex_sharpness : (V,) float, optional
         Corner sharpness of every vertex.
 
+    clock : Clock, optional
+        Times the split as ``'topology'`` and the masks as ``'stencils'``
+        (:mod:`.clock`).
     Returns
     -------
     Refinement
@@ -70,54 +75,56 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
     if boundary_smooth not in BOUNDARY_SMOOTH:
         raise SubdivisionError(
             f"boundary_smooth must be one of {', '.join(BOUNDARY_SMOOTH)}; got {boundary_smooth!r}")
-    level = quad_split(topo)
-    v, e, f = topo.n_verts, topo.n_edges, topo.n_faces
-    cv, ce = topo.corner_verts, topo.corner_edge
-    b = StencilBuilder(v + e + f, v)
-    inv_m = 1.0 / topo.face_sizes[topo.corner_face]  # per corner: 1 / size of its face
-    pinned = (topo.boundary_vert & (topo.vert_face_count == 1)
-              if boundary_smooth == "PRESERVE_CORNERS" else None)
-    mix = VertexMix(topo, edge_sharpness, vertex_sharpness, pinned)
+    with clock("topology"):
+        level = quad_split(topo)
+    with clock("stencils"):
+        v, e, f = topo.n_verts, topo.n_edges, topo.n_faces
+        cv, ce = topo.corner_verts, topo.corner_edge
+        b = StencilBuilder(v + e + f, v)
+        inv_m = 1.0 / topo.face_sizes[topo.corner_face]  # per corner: 1 / size of its face
+        pinned = (topo.boundary_vert & (topo.vert_face_count == 1)
+                  if boundary_smooth == "PRESERVE_CORNERS" else None)
+        mix = VertexMix(topo, edge_sharpness, vertex_sharpness, pinned)
 
-    # face points: the centroid
-    b.add(v + e + topo.corner_face, cv, inv_m)
+        # face points: the centroid
+        b.add(v + e + topo.corner_face, cv, inv_m)
 
-    # edge points.  Smooth interior: 1/4 of each end plus 1/4 of each face point;
-    # the ends' share of the face points is folded into their weight, so every
-    # coarse vertex appears once: ends 1/4 + 1/(4 m0) + 1/(4 m1), the other
-    # corners of face i 1/(4 m_i).  Boundary: the midpoint.  Creases: blended.
-    inner = ~topo.boundary_edge
-    w = mix.edge_weight
-    rows = v + np.arange(e)
-    ec = topo.edge_corners
-    inv_m0 = inv_m[ec[:, 0]]
-    inv_m1 = np.where(inner, inv_m[np.maximum(ec[:, 1], 0)], 0.0)
-    ends = (1.0 - w) * 0.25 * (1.0 + inv_m0 + inv_m1) + w * 0.5
-    b.add(rows, topo.edges[:, 0], ends)
-    b.add(rows, topo.edges[:, 1], ends)
-    pc, pd, pm = face_corner_pairs(topo, first=2)
-    take = inner[ce[pc]] & (w[ce[pc]] < 1.0)
-    b.add(rows[ce[pc[take]]], cv[pd[take]], (1.0 - w[ce[pc[take]]]) * 0.25 / pm[take])
+        # edge points.  Smooth interior: 1/4 of each end plus 1/4 of each face point;
+        # the ends' share of the face points is folded into their weight, so every
+        # coarse vertex appears once: ends 1/4 + 1/(4 m0) + 1/(4 m1), the other
+        # corners of face i 1/(4 m_i).  Boundary: the midpoint.  Creases: blended.
+        inner = ~topo.boundary_edge
+        w = mix.edge_weight
+        rows = v + np.arange(e)
+        ec = topo.edge_corners
+        inv_m0 = inv_m[ec[:, 0]]
+        inv_m1 = np.where(inner, inv_m[np.maximum(ec[:, 1], 0)], 0.0)
+        ends = (1.0 - w) * 0.25 * (1.0 + inv_m0 + inv_m1) + w * 0.5
+        b.add(rows, topo.edges[:, 0], ends)
+        b.add(rows, topo.edges[:, 1], ends)
+        pc, pd, pm = face_corner_pairs(topo, first=2)
+        take = inner[ce[pc]] & (w[ce[pc]] < 1.0)
+        b.add(rows[ce[pc[take]]], cv[pd[take]], (1.0 - w[ce[pc[take]]]) * 0.25 / pm[take])
 
-    # vertices: smooth, crease and corner masks in the proportions of `mix`
-    # smooth part, for interior vertices of valence n: (n - 2)/n of itself,
-    # 1/n^2 of each neighbour and of each face point, folded as for edges
-    n = topo.valence.astype(np.float64)
-    cs = mix.smooth
-    iv = np.flatnonzero(cs > 0)
-    face_share = np.bincount(cv, weights=inv_m, minlength=v)
-    b.add(iv, iv, cs[iv] * ((n[iv] - 2.0) / n[iv] + face_share[iv] / n[iv] ** 2))
-    along = 1.0 + inv_m0 + inv_m1
-    for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
-        t = cs[src] > 0
-        b.add(src[t], dst[t], cs[src[t]] * along[t] / n[src[t]] ** 2)
-    pc, pd, pm = face_corner_pairs(topo, first=2, skip_end=1)
-    owner = cv[pc]
-    t = cs[owner] > 0
-    b.add(owner[t], cv[pd[t]], cs[owner[t]] / (n[owner[t]] ** 2 * pm[t]))
+        # vertices: smooth, crease and corner masks in the proportions of `mix`
+        # smooth part, for interior vertices of valence n: (n - 2)/n of itself,
+        # 1/n^2 of each neighbour and of each face point, folded as for edges
+        n = topo.valence.astype(np.float64)
+        cs = mix.smooth
+        iv = np.flatnonzero(cs > 0)
+        face_share = np.bincount(cv, weights=inv_m, minlength=v)
+        b.add(iv, iv, cs[iv] * ((n[iv] - 2.0) / n[iv] + face_share[iv] / n[iv] ** 2))
+        along = 1.0 + inv_m0 + inv_m1
+        for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
+            t = cs[src] > 0
+            b.add(src[t], dst[t], cs[src[t]] * along[t] / n[src[t]] ** 2)
+        pc, pd, pm = face_corner_pairs(topo, first=2, skip_end=1)
+        owner = cv[pc]
+        t = cs[owner] > 0
+        b.add(owner[t], cv[pd[t]], cs[owner[t]] / (n[owner[t]] ** 2 * pm[t]))
 
-    mix.add_sharp_masks(b, topo)
+        mix.add_sharp_masks(b, topo)
 
-    level.stencil = b.build()
-    mix.pass_down(level, topo)
+        level.stencil = b.build()
+        mix.pass_down(level, topo)
     return level

@@ -24,6 +24,7 @@ import numpy as np
 from .errors import SubdivisionError, first_indices
 from .refinement import triangle_split
 from .creases import VertexMix
+from .clock import NO_CLOCK
 from .stencils import StencilBuilder
 
 
@@ -54,7 +55,7 @@ def require_triangles(topo, scheme_name):
             "triangulate the mesh first")
 
 
-def refine(topo, edge_sharpness=None, vertex_sharpness=None):
+def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
     """One level of Loop subdivision, with semi-sharp creases.
 
     Parameters
@@ -65,6 +66,9 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None):
         Crease sharpness (see :mod:`.creases`; Hoppe et al. 1994 and
         Biermann, Levin & Zorin 2000 for the crease rules of Loop).
 
+    clock : Clock, optional
+        Times the split as ``'topology'`` and the masks as ``'stencils'``
+        (:mod:`.clock`).
     Returns
     -------
     Refinement
@@ -77,35 +81,37 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None):
         If a face is not a triangle.
     """
     require_triangles(topo, "Loop")
-    level = triangle_split(topo)
-    v, e = topo.n_verts, topo.n_edges
-    b = StencilBuilder(v + e, v)
-    mix = VertexMix(topo, edge_sharpness, vertex_sharpness)
+    with clock("topology"):
+        level = triangle_split(topo)
+    with clock("stencils"):
+        v, e = topo.n_verts, topo.n_edges
+        b = StencilBuilder(v + e, v)
+        mix = VertexMix(topo, edge_sharpness, vertex_sharpness)
 
-    # vertices: Loop's smooth mask where the rule is smooth (or a dart); the
-    # crease rule (the boundary curve rule along two sharp edges) and corners
-    cs = mix.smooth
-    smooth = cs > 0
-    beta = np.zeros(v)
-    beta[smooth] = loop_beta(topo.valence[smooth])
-    iv = np.flatnonzero(smooth)
-    b.add(iv, iv, cs[iv] * (1.0 - topo.valence[iv] * beta[iv]))
-    for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
-        take = smooth[src]
-        b.add(src[take], dst[take], cs[src[take]] * beta[src[take]])
-    mix.add_sharp_masks(b, topo)
+        # vertices: Loop's smooth mask where the rule is smooth (or a dart); the
+        # crease rule (the boundary curve rule along two sharp edges) and corners
+        cs = mix.smooth
+        smooth = cs > 0
+        beta = np.zeros(v)
+        beta[smooth] = loop_beta(topo.valence[smooth])
+        iv = np.flatnonzero(smooth)
+        b.add(iv, iv, cs[iv] * (1.0 - topo.valence[iv] * beta[iv]))
+        for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
+            take = smooth[src]
+            b.add(src[take], dst[take], cs[src[take]] * beta[src[take]])
+        mix.add_sharp_masks(b, topo)
 
-    # edge points: 3/8, 3/8, 1/8, 1/8 inside, the midpoint on boundaries and creases
-    rows = v + np.arange(e)
-    w = mix.edge_weight
-    opp = topo.edge_opposite_verts()
-    ends = (1.0 - w) * 0.375 + w * 0.5
-    b.add(rows, topo.edges[:, 0], ends)
-    b.add(rows, topo.edges[:, 1], ends)
-    soft = w < 1.0
-    b.add(rows[soft], opp[soft, 0], (1.0 - w[soft]) * 0.125)
-    b.add(rows[soft], opp[soft, 1], (1.0 - w[soft]) * 0.125)
+        # edge points: 3/8, 3/8, 1/8, 1/8 inside, the midpoint on boundaries and creases
+        rows = v + np.arange(e)
+        w = mix.edge_weight
+        opp = topo.edge_opposite_verts()
+        ends = (1.0 - w) * 0.375 + w * 0.5
+        b.add(rows, topo.edges[:, 0], ends)
+        b.add(rows, topo.edges[:, 1], ends)
+        soft = w < 1.0
+        b.add(rows[soft], opp[soft, 0], (1.0 - w[soft]) * 0.125)
+        b.add(rows[soft], opp[soft, 1], (1.0 - w[soft]) * 0.125)
 
-    level.stencil = b.build()
-    mix.pass_down(level, topo)
+        level.stencil = b.build()
+        mix.pass_down(level, topo)
     return level

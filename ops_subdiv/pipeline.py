@@ -24,6 +24,7 @@ import numpy as np
 
 from . import butterfly, catmull_clark, loop
 from .cleanup import clean
+from .clock import NO_CLOCK, Clock
 from .facevarying import UV_SMOOTH, smooth_corners
 from .errors import SubdivisionError, first_indices
 from .normals import (linear_average, normalize, opposed_rows, spherical_average,
@@ -274,19 +275,20 @@ class SubdivisionResult:
 
 
 _REFINE = {
-    "LOOP": lambda topo, s, es=None, vs=None: loop.refine(topo, es, vs),
-    "BUTTERFLY": lambda topo, s, es=None, vs=None: butterfly.refine(topo, es, vs),
-    "CATMULL_CLARK": lambda topo, s, es=None, vs=None: catmull_clark.refine(
-        topo, s.boundary_smooth, es, vs),
+    "LOOP": lambda topo, s, es, vs, clock: loop.refine(topo, es, vs, clock=clock),
+    "BUTTERFLY": lambda topo, s, es, vs, clock: butterfly.refine(topo, es, vs, clock=clock),
+    "CATMULL_CLARK": lambda topo, s, es, vs, clock: catmull_clark.refine(
+        topo, s.boundary_smooth, es, vs, clock=clock),
 }
 
 
-def _refine_all(topo, settings, levels, edge_sharpness=None, vertex_sharpness=None):
+def _refine_all(topo, settings, levels, edge_sharpness=None, vertex_sharpness=None,
+                clock=NO_CLOCK):
     """Refine ``levels`` times, carrying crease sharpness down (Catmull-Clark)."""
     refine = _REFINE[settings.scheme]
     out = []
     for _ in range(levels):
-        level = refine(topo, settings, edge_sharpness, vertex_sharpness)
+        level = refine(topo, settings, edge_sharpness, vertex_sharpness, clock)
         out.append(level)
         edge_sharpness = getattr(level, "child_edge_sharpness", None)
         vertex_sharpness = getattr(level, "child_vertex_sharpness", None)
@@ -374,6 +376,12 @@ class Plan:
     face_offsets : (F + 1,) int
     settings : Settings
         Only ``scheme``, ``levels`` and ``boundary_smooth`` matter here.
+    sharp_edges, creases : optional
+        As for :func:`subdivide`.
+    timings : dict, optional
+        Filled with seconds per phase: ``'topology'`` (clean-up, the input's
+        connectivity and every level's split) and ``'stencils'`` (the
+        scheme's masks as tables).
 
     Raises
     ------
@@ -382,21 +390,23 @@ class Plan:
     """
 
     def __init__(self, n_verts, corner_verts, face_offsets, settings, sharp_edges=None,
-                 creases=None):
-        self.key = plan_key(settings)
-        self.input_creases = _as_creases(creases, n_verts)
-        #: interpolated corner data (UV maps) by input, reused by every result of the plan
-        self.corner_cache = {}
-        self.input_sharp = (None if sharp_edges is None
-                            else np.array(sharp_edges, dtype=INDEX).reshape(-1, 2))
-        self.n_input_verts = int(n_verts)
-        self.input_corner_verts = np.array(corner_verts, dtype=INDEX)
-        self.input_face_offsets = np.array(face_offsets, dtype=INDEX)
-        self.cleaned = clean(n_verts, corner_verts, face_offsets)
-        c = self.cleaned
-        self.base = Topology(c.n_verts, c.corner_verts, c.face_offsets)
-        es, vs = _crease_arrays(self.base, c.vertex_origin, self.input_creases)
-        self.levels = _refine_all(self.base, settings, settings.levels, es, vs)
+                 creases=None, timings=None):
+        clock = Clock(timings)
+        with clock("topology"):  # clean-up and the input's connectivity
+            self.key = plan_key(settings)
+            self.input_creases = _as_creases(creases, n_verts)
+            #: interpolated corner data (UV maps) by input, reused by every result of the plan
+            self.corner_cache = {}
+            self.input_sharp = (None if sharp_edges is None
+                                else np.array(sharp_edges, dtype=INDEX).reshape(-1, 2))
+            self.n_input_verts = int(n_verts)
+            self.input_corner_verts = np.array(corner_verts, dtype=INDEX)
+            self.input_face_offsets = np.array(face_offsets, dtype=INDEX)
+            self.cleaned = clean(n_verts, corner_verts, face_offsets)
+            c = self.cleaned
+            self.base = Topology(c.n_verts, c.corner_verts, c.face_offsets)
+            es, vs = _crease_arrays(self.base, c.vertex_origin, self.input_creases)
+        self.levels = _refine_all(self.base, settings, settings.levels, es, vs, clock)
         origin = (np.arange(self.base.n_faces, dtype=INDEX) if c.face_origin is None
                   else c.face_origin)
         for level in self.levels:
@@ -408,7 +418,8 @@ class Plan:
             if cut.any():
                 self.sharp = SharpPlan(self, cut, lambda t, origin: _refine_all(
                     t, settings, settings.levels,
-                    *_crease_arrays(t, _compose(c.vertex_origin, origin), self.input_creases)))
+                    *_crease_arrays(t, _compose(c.vertex_origin, origin), self.input_creases),
+                    clock))
 
     def normal_space(self, depth):
         """Where the normals of level ``depth`` live: the topology, and for each of
@@ -546,27 +557,6 @@ def blend(surface, subdivided, weights, factor):
     return normalize(out, in_place=True)
 
 
-class _Clock:
-    """Adds the time spent in ``with clock("phase"):`` blocks to a dict."""
-
-    def __init__(self, timings):
-        self.timings = timings
-        self.phase = None
-
-    def __call__(self, phase):
-        self.phase = phase
-        return self
-
-    def __enter__(self):
-        if self.timings is not None:
-            self.start = time.perf_counter()
-
-    def __exit__(self, *exc):
-        if self.timings is not None:
-            self.timings[self.phase] = (self.timings.get(self.phase, 0.0)
-                                        + time.perf_counter() - self.start)
-
-
 def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None,
              timings=None, defer_surface=False):
     """Push positions and normals through a plan (see :func:`subdivide`).
@@ -600,7 +590,7 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
         raise SubdivisionError(
             f"positions must have shape ({plan.n_input_verts}, 3) for this plan; got {p.shape}")
     p = plan.per_vertex(p)
-    clock = _Clock(timings)
+    clock = Clock(timings)
     flat = settings.geometry == "FLAT"
     with clock("normals"):
         if settings.normal_weighting == "CUSTOM":
@@ -711,7 +701,9 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
         it was built for the same faces, sharp edges, creases, scheme, levels
         and boundary rule, which skips rebuilding the stencil tables.
     timings : dict, optional
-        Filled with seconds per phase (``'plan'`` plus those of :func:`evaluate`).
+        Filled with seconds per phase: ``'plan'`` (a new plan's total, split
+        into ``'topology'`` and ``'stencils'``: see :class:`Plan`) plus those of
+        :func:`evaluate`.
     defer_surface : bool
         See :func:`evaluate`.
 
@@ -732,7 +724,8 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
     p = _as_positions(positions)
     if plan is None or not plan.fits(settings, corner_verts, face_offsets, sharp_edges, creases):
         start = time.perf_counter()
-        plan = Plan(p.shape[0], corner_verts, face_offsets, settings, sharp_edges, creases)
+        plan = Plan(p.shape[0], corner_verts, face_offsets, settings, sharp_edges, creases,
+                    timings)
         if timings is not None:
             timings["plan"] = timings.get("plan", 0.0) + time.perf_counter() - start
     return evaluate(plan, p, settings, base_normals=base_normals,

@@ -286,20 +286,23 @@ def triangle_split(topo):
     cedge[:, 3, :] = e2 + nxt.reshape(f, 3)
     # inner edge 2E + c joins the midpoints of c's two edges
     inner = np.sort(np.stack([v + ce[prev], v + ce], axis=1), axis=1)
-    allc = np.arange(topo.n_corners, dtype=INDEX)
-    in_face = allc + allc // 3  # child face of corner c's corner triangle
-    inner_corners = np.stack([3 * in_face + 1,
-                              3 * (4 * (allc // 3) + 3) + (prev - 3 * (allc // 3))], axis=1)
-    edge_corners = np.concatenate([
-        _half_edge_corners(topo, 3 * in_face, 3 * (nxt + nxt // 3) + 2), inner_corners])
-    efc = topo.edge_face_count
+
+    def derive():  # holds only the parent, which the plan keeps anyway
+        allc = np.arange(topo.n_corners, dtype=INDEX)
+        in_face = allc + allc // 3  # child face of corner c's corner triangle
+        prev, nxt = topo.corner_prev, topo.corner_next
+        inner_corners = np.stack([3 * in_face + 1,
+                                  3 * (4 * (allc // 3) + 3) + (prev - 3 * (allc // 3))], axis=1)
+        efc = topo.edge_face_count
+        return (np.concatenate([_half_edge_corners(topo, 3 * in_face, 3 * (nxt + nxt // 3) + 2),
+                                inner_corners]),
+                np.concatenate([topo.valence, 2 + 2 * efc]),
+                np.concatenate([topo.vert_face_count, 3 * efc]),
+                np.concatenate([topo.boundary_vert, topo.boundary_edge]))
+
     child_topo = Topology.from_parts(
         n_verts=v + topo.n_edges, corner_verts=cverts, face_size=3,
-        edges=np.concatenate([_halves(topo), inner]), corner_edge=cedge.ravel(),
-        edge_corners=edge_corners,
-        valence=np.concatenate([topo.valence, 2 + 2 * efc]),
-        vert_face_count=np.concatenate([topo.vert_face_count, 3 * efc]),
-        boundary_vert=np.concatenate([topo.boundary_vert, topo.boundary_edge]))
+        edges=np.concatenate([_halves(topo), inner]), corner_edge=cedge.ravel(), derive=derive)
 
     return Refinement(
         parent=topo,
@@ -351,18 +354,19 @@ def quad_split(topo):
     cedge[:, 3] = _half(topo, ce[prev], topo.corner_verts)
     # inner edge 2E + c joins the face point to the midpoint of c's edge
     inner = np.stack([v + ce, v + e + topo.corner_face], axis=1)
-    edge_corners = np.concatenate([
-        _half_edge_corners(topo, 4 * c, 4 * nxt + 3),
-        np.stack([4 * c + 1, 4 * nxt + 2], axis=1)])
-    efc = topo.edge_face_count
+
+    def derive():  # holds only the parent, which the plan keeps anyway
+        c, nxt, efc = np.arange(n, dtype=INDEX), topo.corner_next, topo.edge_face_count
+        return (np.concatenate([_half_edge_corners(topo, 4 * c, 4 * nxt + 3),
+                                np.stack([4 * c + 1, 4 * nxt + 2], axis=1)]),
+                np.concatenate([topo.valence, 2 + efc, topo.face_sizes]),
+                np.concatenate([topo.vert_face_count, 2 * efc, topo.face_sizes]),
+                np.concatenate([topo.boundary_vert, topo.boundary_edge,
+                                np.zeros(f, dtype=bool)]))
+
     child_topo = Topology.from_parts(
         n_verts=v + e + f, corner_verts=child.ravel(), face_size=4,
-        edges=np.concatenate([_halves(topo), inner]), corner_edge=cedge.ravel(),
-        edge_corners=edge_corners,
-        valence=np.concatenate([topo.valence, 2 + efc, topo.face_sizes]),
-        vert_face_count=np.concatenate([topo.vert_face_count, 2 * efc, topo.face_sizes]),
-        boundary_vert=np.concatenate([topo.boundary_vert, topo.boundary_edge,
-                                      np.zeros(f, dtype=bool)]))
+        edges=np.concatenate([_halves(topo), inner]), corner_edge=cedge.ravel(), derive=derive)
     return Refinement(
         parent=topo,
         topology=child_topo,

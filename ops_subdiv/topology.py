@@ -204,14 +204,18 @@ class Topology:
         self.boundary_vert = bcount > 0
 
     @classmethod
-    def from_parts(cls, n_verts, corner_verts, face_size, edges, corner_edge,
-                   edge_corners, valence, vert_face_count, boundary_vert):
+    def from_parts(cls, n_verts, corner_verts, face_size, edges, corner_edge, derive):
         """A topology whose edges are already known (a refined level).
 
         No sorting and no checks: the caller guarantees a consistent,
         manifold, consistently oriented mesh whose faces all have
         ``face_size`` corners.  Edge rows are sorted pairs but need not be in
         lexicographic order.
+
+        ``derive()`` returns ``(edge_corners, valence, vert_face_count,
+        boundary_vert)``; it is called on first use of any of them, which a
+        level that is refined further needs and the finest level mostly does
+        not (one array of two corners per edge is as large as the edges).
         """
         self = cls.__new__(cls)
         self.n_verts = int(n_verts)
@@ -219,12 +223,32 @@ class Topology:
         n = corner_verts.size
         self.n_corners, self.n_faces = n, n // face_size
         self.face_offsets = np.arange(0, n + 1, face_size, dtype=INDEX)
-        self.edges, self.corner_edge, self.edge_corners = edges, corner_edge, edge_corners
-        self.valence, self.vert_face_count = valence, vert_face_count
-        self.boundary_vert = boundary_vert
-        # the per-corner links, twins and edge flags are computed on first use
-        # (the finest level is never refined, so it never needs most of them)
+        self.edges, self.corner_edge = edges, corner_edge
+        self._derive = derive
+        # the per-corner links, twins and edge flags are computed on first use too
         return self
+
+    @cached_property
+    def _derived(self):
+        out = self._derive()
+        self._derive = None  # let go of what the closure holds
+        return out
+
+    @cached_property
+    def edge_corners(self):
+        return self._derived[0]
+
+    @cached_property
+    def valence(self):
+        return self._derived[1]
+
+    @cached_property
+    def vert_face_count(self):
+        return self._derived[2]
+
+    @cached_property
+    def boundary_vert(self):
+        return self._derived[3]
 
     @cached_property
     def face_sizes(self):
