@@ -43,3 +43,39 @@ def test_evaluate_reports_time_per_phase():
     evaluate(Plan(p.shape[0], cv, fo, settings), p, settings, timings=timings)
     assert set(timings) == {"positions", "normals", "surface", "blend"}
     assert all(t >= 0 for t in timings.values())
+
+
+def test_a_new_plan_reports_its_topology_and_stencil_time():
+    p, cv, fo = read_obj("spot_control_mesh.obj")
+    timings = {}
+    subdivide(p, cv, fo, levels=2, timings=timings)
+    assert {"plan", "topology", "stencils"} <= set(timings)
+    assert timings["topology"] + timings["stencils"] <= timings["plan"]
+
+
+def test_a_deferred_reblend_finished_with_surface_normals_equals_a_fresh_run():
+    p, cv, fo = read_obj("hand_lowres.obj")
+    r = subdivide(p, cv, fo, scheme="LOOP", levels=2)  # default blend: surface normals pending
+    deferred = r.reblend(blend_factor=0.4, defer_surface=True)
+    assert deferred.normals is None
+    fresh = subdivide(p, cv, fo, scheme="LOOP", levels=2, blend_factor=0.4)
+    done = deferred.finish(fresh.surface_normals)
+    assert np.allclose(done.normals, fresh.normals, atol=1e-12)
+
+
+def test_a_refined_level_derives_its_edge_corners_like_a_sorted_topology():
+    from subdivision_shading.ops_subdiv.topology import Topology
+    for scheme, name in (("CATMULL_CLARK", "grid_holes.obj"), ("LOOP", "hand_lowres.obj")):
+        p, cv, fo = read_obj(name)
+        fine = subdivide(p, cv, fo, scheme=scheme, levels=2).plan.final
+        ref = Topology(fine.n_verts, fine.corner_verts, fine.face_offsets)
+        assert np.array_equal(fine.valence, ref.valence)
+        assert np.array_equal(fine.vert_face_count, ref.vert_face_count)
+        assert fine.boundary_vert.any() and np.array_equal(fine.boundary_vert, ref.boundary_vert)
+        # the same corners per edge, whatever the edge order
+        key = fine.edges[:, 0] * fine.n_verts + fine.edges[:, 1]
+        ref_key = ref.edges[:, 0] * ref.n_verts + ref.edges[:, 1]
+        order, ref_order = np.argsort(key), np.argsort(ref_key)
+        assert np.array_equal(key[order], ref_key[ref_order])
+        assert np.array_equal(np.sort(fine.edge_corners[order], axis=1),
+                              np.sort(ref.edge_corners[ref_order], axis=1))
