@@ -16,14 +16,17 @@ For every case (scheme, mesh, levels) it times, interleaved and repeated
 * ``live blend`` and ``live deformed``: the same two changes on an object that
   was already subdivided (it has a cage): what Live, Apply again and a
   pipeline's per-frame re-run do.  Only what changed is written (normals; or
-  positions, data and normals);
+  positions, data and normals).  The first blend change reads Blender's surface
+  normals, which the default blend does not need; ``blend again`` is a second
+  change, which reuses them;
 * Blender's Catmull-Clark subsurf on the same input and levels: evaluating a
   new modifier with the default limit surface (``limit``), with uniform
   refinement (``uniform``, the positions we compute), and ``modifier_apply``
   (``apply``).
 
-It also prints the engine's time per phase (``plan`` = clean-up, topology and
-stencils; ``positions``; ``normals`` = base and subdivided normals;
+It also prints the engine's time per phase (``topology`` = clean-up, the input's
+connectivity and every level's split; ``stencils`` = the scheme's masks as tables;
+``positions``; ``normals`` = base and subdivided normals;
 ``blend``) and the Blender side's (``read``; ``build_output`` = UV maps and
 arrays in Blender's dtypes; ``write`` = the mesh, Blender's surface normals,
 the final blend and the custom normals), and the peak memory numpy allocated
@@ -124,9 +127,11 @@ def run_ours(addon, base, scheme, levels, blend_factor=1.0, clear=True, moved=No
     return t, faces
 
 
-def run_live(addon, base, scheme, levels, moved=None):
+def run_live(addon, base, scheme, levels, moved=None, again=False):
     """Subdivide once, then time a re-run from the cage: another blend factor, or
-    (``moved``) the cage's vertices moved."""
+    (``moved``) the cage's vertices moved.  With ``again``, time a second blend
+    change instead of the first (the first computes the surface normals that the
+    default blend did not need; later ones reuse them)."""
     obj = new_object(base, "live")
     addon.operators.RESULTS.clear()
     bpy.ops.object.subdivision_shading(scheme=scheme, levels=levels)
@@ -137,6 +142,8 @@ def run_live(addon, base, scheme, levels, moved=None):
         cage.update()
     else:
         blend_factor = 0.5
+        if again:
+            bpy.ops.object.subdivision_shading(scheme=scheme, levels=levels, blend_factor=0.7)
     t = timed(lambda: bpy.ops.object.subdivision_shading(
         scheme=scheme, levels=levels, blend_factor=blend_factor))
     drop(obj)
@@ -179,8 +186,10 @@ def one_run(addon, base, scheme, levels, timings):
     mesh_io.write_mesh(obj.data, output, "unused", lambda mesh: finished.append(
         operators.finish_with_blender_normals(mesh, result)) or finished[0].normals)
     t4 = time.perf_counter()
-    out_bytes = sum(a.nbytes for a in (output.positions, output.corner_verts, output.loop_starts,
-                                       output.edges, output.corner_edges)) + finished[0].normals.nbytes // 2
+    out_bytes = (sum(a.nbytes for a in (output.positions, output.corner_verts, output.loop_starts,
+                                        output.edges, output.corner_edges))
+                 + finished[0].normals.nbytes // 2  # float64 here, float32 in Blender
+                 + sum(uv.values.size * 4 for uv in output.uv_maps))  # float32 in Blender
     drop(obj)
     timings.update(read=t1 - t0, build_output=t3 - t2, write=t4 - t3)
     return out_bytes
@@ -189,8 +198,8 @@ def one_run(addon, base, scheme, levels, timings):
 def phases(addon, base, scheme, levels):
     """Time per phase of one operator-equivalent run, then numpy's peak memory in another.
 
-    Output bytes count the arrays Blender stores: float32 positions and normals,
-    int32 corners, faces, edges and corner edges.
+    Output bytes count the arrays Blender stores: float32 positions, custom normals
+    and UV maps, int32 corners, faces, edges and corner edges.
     """
     timings = {}
     out_bytes = one_run(addon, base, scheme, levels, timings)
@@ -211,8 +220,8 @@ def moved_positions(mesh):
 def bench_case(addon, scheme, mesh_name, levels, repeats):
     base = load_mesh(mesh_name)
     moved = moved_positions(base)
-    times = {k: [] for k in ("ours", "redo blend", "deformed", "live blend", "live deformed",
-                             "limit", "uniform", "apply")}
+    times = {k: [] for k in ("ours", "redo blend", "deformed", "live blend", "blend again",
+                             "live deformed", "limit", "uniform", "apply")}
     faces = 0
     for _ in range(repeats):
         t, faces = run_ours(addon, base, scheme, levels)
@@ -222,6 +231,7 @@ def bench_case(addon, scheme, mesh_name, levels, repeats):
         times["deformed"].append(run_ours(addon, base, scheme, levels, clear=False,
                                           moved=moved)[0])
         times["live blend"].append(run_live(addon, base, scheme, levels))
+        times["blend again"].append(run_live(addon, base, scheme, levels, again=True))
         times["live deformed"].append(run_live(addon, base, scheme, levels, moved=moved))
         for mode in ("limit", "uniform", "apply"):
             times[mode].append(run_blender(base, levels, mode))
@@ -234,15 +244,16 @@ def bench_case(addon, scheme, mesh_name, levels, repeats):
 
 def print_table(rows):
     print("\n| scheme | mesh, levels | faces out | ours (s) | redo blend | deformed | "
-          "live blend | live deformed | Blender limit | uniform | apply | ours / limit | ours / uniform | ours / apply | "
+          "live blend | blend again | live deformed | Blender limit | uniform | apply | ours / limit | ours / uniform | ours / apply | "
           "ns / face | peak MB / output MB |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         m = r["med"]
         print(f"| {r['scheme']} | {r['mesh']} {r['levels']} | {r['faces']:,} | {m['ours']:.3f} | "
               f"{m['redo blend']:.3f} ({m['redo blend'] / m['ours']:.2f}x) | "
               f"{m['deformed']:.3f} ({m['deformed'] / m['ours']:.2f}x) | "
               f"{m['live blend']:.3f} ({m['live blend'] / m['ours']:.2f}x) | "
+              f"{m['blend again']:.3f} ({m['blend again'] / m['ours']:.2f}x) | "
               f"{m['live deformed']:.3f} ({m['live deformed'] / m['ours']:.2f}x) | "
               f"{m['limit']:.3f} | {m['uniform']:.3f} | {m['apply']:.3f} | "
               f"{m['ours'] / m['limit']:.1f} | {m['ours'] / m['uniform']:.2f} | "
@@ -250,7 +261,8 @@ def print_table(rows):
               f"{r['peak'] / 2**20:.0f} / {r['out_bytes'] / 2**20:.0f} "
               f"({r['peak'] / r['out_bytes']:.1f}x) |")
     print("\nTime per phase (s), one run:")
-    names = ["read", "plan", "positions", "normals", "blend", "build_output", "write"]
+    names = ["read", "topology", "stencils", "positions", "normals", "blend", "build_output",
+             "write"]
     print("| scheme | faces out | " + " | ".join(names) + " |")
     print("|---|---|" + "---|" * len(names))
     for r in rows:
