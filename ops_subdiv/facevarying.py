@@ -69,12 +69,15 @@ def smooth_level(topo, ids, values):
     c = np.arange(topo.n_corners, dtype=INDEX)
     prv, twin = topo.corner_prev, topo.corner_twin
     n_ids, width = values.shape
-    val = values[ids]                                  # per corner
+    val = _gather_rows(values, ids)                    # per corner
     m = uniform_face_size(topo)
     if m is not None:  # every face has m corners (each level after the first): no gathers
         per_face = val.reshape(-1, m, width)
-        val_next = per_face[:, np.r_[1:m, 0]].reshape(-1, width)
-        centroid = per_face.mean(axis=1)
+        val_next = _next_per_corner(topo, val)
+        centroid = per_face[:, 0] + per_face[:, 1]
+        for k in range(2, m):
+            centroid += per_face[:, k]
+        centroid /= values.dtype.type(m)
         corner_centroid = np.repeat(centroid, m, axis=0)
     else:
         val_next = val[topo.corner_next]
@@ -104,7 +107,7 @@ def smooth_level(topo, ids, values):
     edge_val = val + val_next
     edge_val *= 0.5
     opposite = np.where(smooth, twin, c)               # any valid corner where not smooth
-    inside = 0.5 * edge_val + 0.25 * (corner_centroid + corner_centroid[opposite])
+    inside = 0.5 * edge_val + 0.25 * (corner_centroid + _gather_rows(corner_centroid, opposite))
     edge_val = np.where(smooth[:, None], inside, edge_val)
     slot = np.where(smooth, topo.edge_corners[topo.corner_edge, 0], c)  # the edge's first half
 
@@ -171,15 +174,39 @@ def smooth_level_triangles(topo, ids, values):
 def _smooth_half_edges(topo, ids):
     """Half-edges whose twin carries the same values at both ends, and the
     vertices touched by a seam or a boundary."""
-    nxt, twin = topo.corner_next, topo.corner_twin
-    has = twin >= 0
-    smooth = np.zeros(topo.n_corners, dtype=bool)
-    t = twin[has]
-    smooth[has] = (ids[has] == ids[nxt[t]]) & (ids[nxt[has]] == ids[t])
+    twin = topo.corner_twin
+    ids_next = _next_per_corner(topo, ids)
+    # twin -1 (a boundary) reads the last entry: any value, masked out by twin >= 0
+    smooth = ids == np.take(ids_next, twin, mode="wrap")
+    smooth &= ids_next == np.take(ids, twin, mode="wrap")
+    smooth &= twin >= 0
+    rough = np.flatnonzero(~smooth)
     rough_vert = np.zeros(topo.n_verts, dtype=bool)
-    rough_vert[topo.corner_verts[~smooth]] = True
-    rough_vert[topo.corner_verts[nxt[~smooth]]] = True
+    rough_vert[topo.corner_verts[rough]] = True
+    rough_vert[topo.corner_verts[topo.corner_next[rough]]] = True
     return smooth, rough_vert
+
+
+def _next_per_corner(topo, values):
+    """``values[topo.corner_next]`` for per-corner values (a roll inside each
+    face when every face has the same size: no gather)."""
+    m = uniform_face_size(topo)
+    if m is None:
+        return values[topo.corner_next]
+    per_face = values.reshape((-1, m) + values.shape[1:])
+    out = np.empty_like(per_face)
+    out[:, :-1] = per_face[:, 1:]
+    out[:, -1] = per_face[:, 0]
+    return out.reshape(values.shape)
+
+
+def _gather_rows(values, index):
+    """``values[index]`` for a C-contiguous (n, 2) float32 array: gathered as one
+    8-byte word per row, several times faster than a row gather."""
+    if values.dtype == np.float32 and values.ndim == 2 and values.shape[1] == 2:
+        words = np.ascontiguousarray(values).view(np.int64).ravel()
+        return np.take(words, index).view(np.float32).reshape(-1, 2)
+    return values[index]
 
 
 def _first_corner(ids, n):
@@ -218,7 +245,7 @@ def smooth_corners(plan, corner_values, single=False):
         step = smooth_level if level.split == "QUADS" else smooth_level_triangles
         ids, values = step(topo, ids, values)
         topo = level.topology
-    out = values[ids]
+    out = _gather_rows(values, ids)
     return out[:, 0] if squeeze else out
 
 

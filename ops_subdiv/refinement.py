@@ -143,13 +143,13 @@ def face_corner_pairs(topo, first=0, skip_end=0):
     size : same shape, int
         The size ``m`` of the face the pair lies in.
     """
-    uniform = uniform_face_size(topo)
-    if uniform is not None:  # every face has m corners: the pairs follow a fixed pattern
-        steps = np.arange(first, uniform - skip_end, dtype=INDEX)
+    m = uniform_face_size(topo)
+    if m is not None:  # every face has m corners: the pairs follow a fixed pattern
+        steps = np.arange(first, m - skip_end, dtype=INDEX)
         c = np.repeat(np.arange(topo.n_corners, dtype=INDEX), steps.size)
-        within = c % uniform
-        d = c - within + (within + np.tile(steps, topo.n_corners)) % uniform
-        return c, d, np.full(c.size, uniform, dtype=INDEX)
+        within = (np.arange(m, dtype=INDEX)[:, None] + steps) % m  # (m, k): d's place in the face
+        d = (np.arange(0, topo.n_corners, m, dtype=INDEX)[:, None, None] + within).ravel()
+        return c, d, np.full(c.size, m, dtype=INDEX)
     sizes = topo.face_sizes[topo.corner_face]
     count = sizes - first - skip_end
     start = topo.face_offsets[topo.corner_face]
