@@ -26,10 +26,10 @@ on arbitrary topological meshes*, Computer-Aided Design 10(6), 1978.
 import numpy as np
 
 from .errors import SubdivisionError
-from .refinement import face_corner_pairs, quad_split
+from .refinement import face_corner_pairs, quad_split, uniform_face_size
 from .creases import VertexMix
 from .clock import NO_CLOCK
-from .stencils import StencilBuilder
+from .stencils import StencilBuilder, kept
 
 BOUNDARY_SMOOTH = ("ALL", "PRESERVE_CORNERS")
 
@@ -103,8 +103,12 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
         b.add(rows, topo.edges[:, 0], ends)
         b.add(rows, topo.edges[:, 1], ends)
         pc, pd, pm = face_corner_pairs(topo, first=2)
-        take = inner[ce[pc]] & (w[ce[pc]] < 1.0)
-        b.add(rows[ce[pc[take]]], cv[pd[take]], (1.0 - w[ce[pc[take]]]) * 0.25 / pm[take])
+        edge = ce[pc]
+        edge, pd, pm = kept(inner[edge] & (w[edge] < 1.0), edge, pd, pm)
+        if mix.creased:
+            b.add(v + edge, cv[pd], (1.0 - w[edge]) * 0.25 / pm)
+        else:  # w = 0 inside; one scalar weight when every face has the same size
+            b.add(v + edge, cv[pd], 0.25 / (uniform_face_size(topo) or pm))
 
         # vertices: smooth, crease and corner masks in the proportions of `mix`
         # smooth part, for interior vertices of valence n: (n - 2)/n of itself,
@@ -116,12 +120,12 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
         b.add(iv, iv, cs[iv] * ((n[iv] - 2.0) / n[iv] + face_share[iv] / n[iv] ** 2))
         along = 1.0 + inv_m0 + inv_m1
         for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
-            t = cs[src] > 0
-            b.add(src[t], dst[t], cs[src[t]] * along[t] / n[src[t]] ** 2)
+            src, dst, share = kept(cs[src] > 0, src, dst, along)
+            b.add(src, dst, cs[src] * share / n[src] ** 2)
         pc, pd, pm = face_corner_pairs(topo, first=2, skip_end=1)
         owner = cv[pc]
-        t = cs[owner] > 0
-        b.add(owner[t], cv[pd[t]], cs[owner[t]] / (n[owner[t]] ** 2 * pm[t]))
+        owner, pd, pm = kept(cs[owner] > 0, owner, pd, pm)
+        b.add(owner, cv[pd], cs[owner] / (n[owner] ** 2 * pm))
 
         mix.add_sharp_masks(b, topo)
 

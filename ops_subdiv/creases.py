@@ -52,6 +52,9 @@ class VertexMix:
         Weight of the smooth, crease and corner masks.
     edge_weight : (E,) float
         ``w`` of every edge point: 1 on boundaries and full creases.
+    creased : bool
+        Whether any edge or vertex has a sharpness (else ``edge_weight`` is 1
+        on boundaries and 0 elsewhere, and every vertex takes one mask whole).
     """
 
     def __init__(self, topo, edge_sharpness=None, vertex_sharpness=None, pinned=None):
@@ -64,6 +67,11 @@ class VertexMix:
         vs_all[topo.valence == 0] = np.inf  # loose vertices stay
         if pinned is not None:
             vs_all[pinned] = np.inf
+        self._edge_sharpness, self._vertex_sharpness = edge_sharpness, vertex_sharpness
+        self.creased = edge_sharpness is not None or vertex_sharpness is not None
+        if not self.creased:
+            self._without_creases(topo, es_all, vs_all)
+            return
         es_next, vs_next = np.maximum(es_all - 1.0, 0.0), np.maximum(vs_all - 1.0, 0.0)
         self.rule = vertex_rules(topo, es_all, vs_all)
         rule_next = vertex_rules(topo, es_next, vs_next)
@@ -84,7 +92,18 @@ class VertexMix:
         np.add.at(coef, (idx[~same], rule_next[~same]), 1.0 - frac[~same])
         self.coef = coef
         self._es_all, self._es_next = es_all, es_next
-        self._edge_sharpness, self._vertex_sharpness = edge_sharpness, vertex_sharpness
+
+    def _without_creases(self, topo, es_all, vs_all):
+        """The rules without creases: every sharpness is 0 or infinite (boundaries,
+        loose and pinned vertices), so no rule changes at the next level and every
+        vertex takes one mask whole."""
+        if topo.boundary_edge.any() or vs_all.any():
+            self.rule = vertex_rules(topo, es_all, vs_all)
+        else:  # closed, nothing pinned: all smooth
+            self.rule = np.full(topo.n_verts, SMOOTH, dtype=np.int8)
+        self.coef = np.zeros((topo.n_verts, 3))
+        self.coef[np.arange(topo.n_verts), self.rule] = 1.0
+        self._es_all = self._es_next = es_all
 
     @property
     def smooth(self):
@@ -97,7 +116,7 @@ class VertexMix:
         rows = np.flatnonzero(cc > 0)
         builder.add(rows, rows, 0.75 * cc[rows])
         for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]),
-                         (topo.edges[:, 1], topo.edges[:, 0])):
+                         (topo.edges[:, 1], topo.edges[:, 0])) if rows.size else ():
             # the sharp edges of the level whose rule is the crease rule
             sharp = np.where(self.rule[src] == CREASE, self._es_all > 0, self._es_next > 0)
             t = (cc[src] > 0) & sharp

@@ -25,7 +25,7 @@ from .errors import SubdivisionError, first_indices
 from .refinement import triangle_split
 from .creases import VertexMix
 from .clock import NO_CLOCK
-from .stencils import StencilBuilder
+from .stencils import StencilBuilder, kept
 
 
 def loop_beta(valence):
@@ -97,8 +97,8 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
         iv = np.flatnonzero(smooth)
         b.add(iv, iv, cs[iv] * (1.0 - topo.valence[iv] * beta[iv]))
         for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
-            take = smooth[src]
-            b.add(src[take], dst[take], cs[src[take]] * beta[src[take]])
+            src, dst = kept(smooth[src], src, dst)
+            b.add(src, dst, cs[src] * beta[src])
         mix.add_sharp_masks(b, topo)
 
         # edge points: 3/8, 3/8, 1/8, 1/8 inside, the midpoint on boundaries and creases
@@ -108,9 +108,10 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
         ends = (1.0 - w) * 0.375 + w * 0.5
         b.add(rows, topo.edges[:, 0], ends)
         b.add(rows, topo.edges[:, 1], ends)
-        soft = w < 1.0
-        b.add(rows[soft], opp[soft, 0], (1.0 - w[soft]) * 0.125)
-        b.add(rows[soft], opp[soft, 1], (1.0 - w[soft]) * 0.125)
+        rows, opp, w = kept(w < 1.0, rows, opp, w)
+        wing = (1.0 - w) * 0.125
+        b.add(rows, opp[:, 0], wing)
+        b.add(rows, opp[:, 1], wing)
 
         level.stencil = b.build()
         mix.pass_down(level, topo)

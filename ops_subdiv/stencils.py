@@ -130,6 +130,14 @@ class StencilTable:
 
 
 
+def kept(mask, *arrays):
+    """The entries of ``arrays`` where ``mask`` is True: the arrays themselves
+    when it is True everywhere (a closed mesh without creases), with no copies."""
+    if mask.all():
+        return arrays
+    return tuple(a[mask] for a in arrays)
+
+
 class StencilBuilder:
     """Collects (row, column, weight) entries group by group.
 
