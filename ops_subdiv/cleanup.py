@@ -117,17 +117,40 @@ def _drop_small(cv, fo, warnings, face_names):
     return _drop_faces(cv, fo, small)
 
 
+def _repeated_rows(rows, n):
+    """Rows equal to an earlier row, for (k, m) integers in [0, n).
+
+    Pairs of columns are packed into one int64 key while ``n * n`` fits,
+    and the keys are sorted together (stable: the first of equal rows is
+    the earliest), several times faster than ``np.unique(axis=0)``.
+
+    Returns
+    -------
+    (k,) bool
+    """
+    m = rows.shape[1]
+    step = 2 if n <= 2**31 else 1
+    keys = [rows[:, j] * n + rows[:, j + 1] if step == 2 and j + 1 < m else rows[:, j]
+            for j in range(0, m, step)]
+    order = np.lexsort(keys[::-1])  # the first key sorts first
+    same = np.ones(max(rows.shape[0] - 1, 0), dtype=bool)
+    for key in keys:
+        s = key[order]
+        same &= s[1:] == s[:-1]
+    out = np.zeros(rows.shape[0], dtype=bool)
+    out[order[1:][same]] = True
+    return out
+
+
 def _drop_duplicates(cv, fo, warnings, face_names):
     """Faces with the same vertex set as an earlier face of the same size."""
     sizes, _ = _faces_of(fo)
     dup = np.zeros(sizes.size, dtype=bool)
+    n = int(cv.max(initial=0)) + 1
     for m in np.unique(sizes):
         faces = np.flatnonzero(sizes == m)
         rows = np.sort(cv[fo[faces][:, None] + np.arange(m)], axis=1)
-        _, first = np.unique(rows, axis=0, return_index=True)
-        is_dup = np.ones(faces.size, dtype=bool)
-        is_dup[first] = False
-        dup[faces[is_dup]] = True
+        dup[faces[_repeated_rows(rows, n)]] = True
     if not dup.any():
         return cv, fo, None, None
     warnings.append(f"dropped {int(dup.sum())} duplicate face(s) "

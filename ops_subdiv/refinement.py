@@ -285,7 +285,10 @@ def triangle_split(topo):
     cedge[:, :3, 2] = _half(topo, prev_edge3, verts3)
     cedge[:, 3, :] = e2 + nxt.reshape(f, 3)
     # inner edge 2E + c joins the midpoints of c's two edges
-    inner = np.sort(np.stack([v + ce[prev], v + ce], axis=1), axis=1)
+    inner = np.empty((topo.n_corners, 2), dtype=INDEX)
+    np.minimum(ce[prev], ce, out=inner[:, 0])
+    np.maximum(ce[prev], ce, out=inner[:, 1])
+    inner += v
 
     def derive():  # holds only the parent, which the plan keeps anyway
         allc = np.arange(topo.n_corners, dtype=INDEX)

@@ -107,6 +107,19 @@ def test_duplicate_faces_are_dropped_with_a_warning():
     assert np.array_equal(np.unique(r.face_origin), [0, 1])
 
 
+@pytest.mark.parametrize("m, n", [(3, 50), (4, 30), (5, 2**31 + 7)])
+def test_repeated_rows_are_those_numpy_unique_does_not_keep(m, n):
+    from subdivision_shading.ops_subdiv.cleanup import _repeated_rows
+    rng = np.random.default_rng(m)
+    rows = np.sort(rng.integers(0, n, (400, m)), axis=1)
+    rows[rng.integers(0, 400, 60)] = rows[rng.integers(0, 400, 60)]  # plenty of repeats
+    _, first = np.unique(rows, axis=0, return_index=True)
+    want = np.ones(400, dtype=bool)
+    want[first] = False
+    assert want.sum() >= 30
+    assert np.array_equal(_repeated_rows(rows, n), want)
+
+
 def test_a_bowtie_vertex_is_split_and_the_copies_stay_together():
     p, cv, fo = read_obj("nonmanifold_vertex.obj")
     r = subdivide(p, cv, fo, levels=1, boundary_smooth="PRESERVE_CORNERS")
