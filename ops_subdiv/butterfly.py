@@ -50,7 +50,7 @@ from .creases import VertexMix
 from .loop import require_triangles
 from .refinement import triangle_split
 from .clock import NO_CLOCK
-from .stencils import StencilBuilder
+from .stencils import StencilBuilder, kept
 from .topology import INDEX
 
 
@@ -87,10 +87,13 @@ def _add_wings(b, topo, rows, half, hard, scale):
     for side in (nxt[half], prv[half]):
         far = twin[side]
         ok = (far >= 0) & ~hard[topo.corner_edge[side]]
-        b.add(rows[ok], cv[prv[far[ok]]], -scale[ok] / 16.0)
+        rows_ok, far_ok, scale_ok = kept(ok, rows, far, scale)
+        b.add(rows_ok, cv[prv[far_ok]], -scale_ok / 16.0)
         # missing wing across the boundary edge (p, q) of triangle (p, q, r):
         # w = p + q - r, with r the vertex of the triangle off that edge
         miss = ~ok
+        if not miss.any():
+            continue
         p, q, r = cv[side[miss]], cv[nxt[side[miss]]], cv[prv[side[miss]]]
         b.add(rows[miss], p, -scale[miss] / 16.0)
         b.add(rows[miss], q, -scale[miss] / 16.0)
@@ -231,5 +234,6 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
             _add_extraordinary(b, topo, rows[inner[x]], hh[x], scale)
 
         level.stencil = b.build()
-        VertexMix(topo, edge_sharpness, vertex_sharpness).pass_down(level, topo)
+        if edge_sharpness is not None or vertex_sharpness is not None:
+            VertexMix(topo, edge_sharpness, vertex_sharpness).pass_down(level, topo)
     return level
