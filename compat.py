@@ -85,21 +85,30 @@ def read_vertex_normals(mesh):
     return _read_vectors(mesh.vertex_normals, len(mesh.vertices))
 
 
-def read_surface_normals(mesh):
-    """The vertex normals of the mesh's geometry, for custom normals that replace
-    the present ones.
+def read_surface_normals(mesh, drop_custom=False):
+    """Blender's vertex normals of the mesh's geometry, custom normals ignored.
 
     Blender 4.5+ returns a point-domain ``custom_normal`` attribute as the
-    vertex normals, so a mesh that already has custom normals (an earlier
-    run's) first loses that attribute: the caller is about to write new ones.
+    vertex normals.  Such a mesh loses that attribute first when
+    ``drop_custom`` is set (the caller is about to write new custom normals);
+    otherwise the normals are read from a temporary copy without it.
 
     Returns
     -------
     (V, 3) float32 array
     """
-    if has_attribute_custom_normals():
-        _remove_custom_normal_attribute(mesh)
-    return read_vertex_normals(mesh)
+    attribute = mesh.attributes.get(CUSTOM_NORMAL_ATTRIBUTE)
+    if attribute is None or attribute.domain != 'POINT' or not has_attribute_custom_normals():
+        return read_vertex_normals(mesh)
+    if drop_custom:
+        mesh.attributes.remove(attribute)
+        return read_vertex_normals(mesh)
+    plain = mesh.copy()
+    try:
+        plain.attributes.remove(plain.attributes[CUSTOM_NORMAL_ATTRIBUTE])
+        return read_vertex_normals(plain)
+    finally:
+        bpy.data.meshes.remove(plain)
 
 
 def _remove_custom_normal_attribute(mesh):

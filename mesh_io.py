@@ -7,6 +7,7 @@ weights.
 """
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -78,13 +79,14 @@ class MeshInput:
 
 @dataclass
 class MeshOutput:
-    """Everything written back to the mesh, ready for ``foreach_set``."""
+    """Everything written back to the mesh, ready for ``foreach_set``.
 
-    positions: np.ndarray  # (V' * 3, ) float32
-    corner_verts: np.ndarray  # (C', ) int32
-    loop_starts: np.ndarray  # (F', ) int32
-    edges: np.ndarray  # (E' * 2, ) int32
-    corner_edges: np.ndarray  # (C', ) int32
+    The geometry arrays in Blender's dtypes (``positions``, ``corner_verts``,
+    ``loop_starts``, ``edges``, ``corner_edges``) are made from ``result`` on
+    first use: a re-run that keeps the mesh's faces never converts them.
+    """
+
+    result: object  # the engine's SubdivisionResult
     material_index: np.ndarray | None  # (F', ) int32
     uv_maps: list  # of UVMap, values per output corner
     normals: np.ndarray | None  # (V', 3) float32, None: computed while writing
@@ -94,6 +96,31 @@ class MeshOutput:
     vertex_groups: object = None  # attributes.VertexGroups, or None
     corner_normals: np.ndarray | None = None  # (C', 3) float32 when sharp edges split normals
     sharp_edges: np.ndarray | None = None  # (E', ) bool, the children of sharp edges
+
+    @cached_property
+    def positions(self):
+        """(V' * 3,) float32"""
+        return np.ascontiguousarray(self.result.positions, dtype=np.float32).ravel()
+
+    @cached_property
+    def corner_verts(self):
+        """(C',) int32"""
+        return np.ascontiguousarray(self.result.corner_verts, dtype=np.int32)
+
+    @cached_property
+    def loop_starts(self):
+        """(F',) int32"""
+        return np.ascontiguousarray(self.result.face_offsets[:-1], dtype=np.int32)
+
+    @cached_property
+    def edges(self):
+        """(E' * 2,) int32"""
+        return np.ascontiguousarray(self.result.edges, dtype=np.int32).ravel()
+
+    @cached_property
+    def corner_edges(self):
+        """(C',) int32"""
+        return np.ascontiguousarray(self.result.corner_edges, dtype=np.int32)
 
 
 def _get(collection, prop, count, width, dtype):
@@ -532,11 +559,7 @@ def build_output(mesh_input, result, store_blend_weights, uv_smooth="NONE"):
         corner_normals=(None if result.sharp_edges is None
                         else np.ascontiguousarray(result.corner_normals, dtype=np.float32)),
         sharp_edges=result.sharp_edges,
-        positions=np.ascontiguousarray(result.positions, dtype=np.float32).ravel(),
-        corner_verts=np.ascontiguousarray(result.corner_verts, dtype=np.int32),
-        loop_starts=np.ascontiguousarray(result.face_offsets[:-1], dtype=np.int32),
-        edges=np.ascontiguousarray(result.edges, dtype=np.int32).ravel(),
-        corner_edges=np.ascontiguousarray(result.corner_edges, dtype=np.int32),
+        result=result,
         material_index=None if material is None else material[result.face_origin],
         uv_maps=uv_out,
         normals=(None if result.normals is None

@@ -312,7 +312,7 @@ def finish_with_blender_normals(mesh, result):
     """
     if not result.needs_surface_normals:  # the default blend: Blender's normals are not read
         return result.finish(None)
-    surface = compat.read_surface_normals(mesh)
+    surface = compat.read_surface_normals(mesh, drop_custom=True)
     squared = np.einsum("ij,ij->i", surface, surface)
     if not np.all(np.abs(squared - 1.0) < 2e-3):  # |n| within about 1e-3 of 1
         return result.finish(None)
@@ -368,7 +368,7 @@ def compute_job(job, settings, props, messages):
     job.output = mesh_io.build_output(mesh_input, result, props.store_blend_weights,
                                       props.uv_smooth)
     job.faces_in = mesh_input.n_faces
-    job.faces_out = job.output.loop_starts.size
+    job.faces_out = result.n_faces
     job.blend_weights = result.blend_weights
     job.result = result
     job.signature = (repr(job.cache_key[0]), content_digest((
@@ -444,9 +444,11 @@ def write_job(job, props, keep_cage=True):
             if obj.subdivision_shading != props:
                 copy_settings(props, obj.subdivision_shading)
         if keep_cage:  # the cage is the mesh's: every user of it gets it
+            # 'DATA': the positions and faces the stored digest was checked against
+            digest = (owner.subdivision_shading.result_digest if keep == 'DATA'
+                      else cage.mesh_digest(job.output.positions, job.output.corner_verts))
             cage.remember(cage.sharing_objects(job.mesh, (None, job.cage)), new_cage,
-                          cage.mesh_digest(job.output.positions, job.output.corner_verts),
-                          job.signature)
+                          digest, job.signature)
         elif job.cage is not None:  # every user of the mesh, as when it was made
             cage.release(job.cage, cage.sharing_objects(job.mesh, (job.cage,)))
 

@@ -138,25 +138,14 @@ def vertex_shading_normals(mesh, fallback=None):
 
 
 def surface_normals(mesh):
-    """Blender's own vertex normals of the mesh's geometry, custom normals ignored.
-
-    From Blender 4.5 on, ``Mesh.vertex_normals`` returns the custom normals when
-    they are stored per vertex (the ``custom_normal`` point attribute), so the
-    geometric normals are read from a temporary copy without that attribute.
+    """Blender's own vertex normals of the mesh's geometry, custom normals ignored
+    (see :func:`compat.read_surface_normals`).
 
     Returns
     -------
     (V, 3) float32
     """
-    attribute = mesh.attributes.get(compat.CUSTOM_NORMAL_ATTRIBUTE)
-    if attribute is None or attribute.domain != 'POINT':
-        return compat.read_vertex_normals(mesh)
-    plain = mesh.copy()
-    try:
-        plain.attributes.remove(plain.attributes[compat.CUSTOM_NORMAL_ATTRIBUTE])
-        return compat.read_vertex_normals(plain)
-    finally:
-        bpy.data.meshes.remove(plain)
+    return compat.read_surface_normals(mesh)
 
 
 def normal_angles(mesh):

@@ -87,6 +87,15 @@ def test_edited_result_is_not_overwritten(addon):
     np.testing.assert_array_equal(positions(obj.data), before)
 
 
+def test_an_edit_after_a_blend_only_rerun_is_still_caught(addon):
+    obj = add_cube()
+    run(levels=2)
+    run(levels=2, blend_factor=0.5)  # writes only the normals, keeps the digest
+    run(levels=2, blend_factor=0.7)  # the digest still matches the mesh: allowed
+    obj.data.vertices[0].co.x += 0.25
+    assert "was edited after Subdivision Shading" in run_expect_error(levels=2, blend_factor=0.2)
+
+
 def test_one_edited_object_cancels_the_run_for_every_selected_object(addon):
     good, bad = add_cube("Good"), add_cube("Bad")
     select_only(good, bad)
