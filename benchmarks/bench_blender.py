@@ -18,7 +18,8 @@ For every case (scheme, mesh, levels) it times, interleaved and repeated
   pipeline's per-frame re-run do.  Only what changed is written (normals; or
   positions, data and normals).  The first blend change reads Blender's surface
   normals, which the default blend does not need; ``blend again`` is a second
-  change, which reuses them;
+  change, which reuses them; ``per frame`` is the median of three more re-runs
+  of a cage that keeps moving (an animation played back or rendered);
 * Blender's Catmull-Clark subsurf on the same input and levels: evaluating a
   new modifier with the default limit surface (``limit``), with uniform
   refinement (``uniform``, the positions we compute), and ``modifier_apply``
@@ -131,7 +132,8 @@ def run_live(addon, base, scheme, levels, moved=None, again=False):
     """Subdivide once, then time a re-run from the cage: another blend factor, or
     (``moved``) the cage's vertices moved.  With ``again``, time a second blend
     change instead of the first (the first computes the surface normals that the
-    default blend did not need; later ones reuse them)."""
+    default blend did not need; later ones reuse them); with ``again`` and
+    ``moved``, the median of three more frames of a moving cage."""
     obj = new_object(base, "live")
     addon.operators.RESULTS.clear()
     bpy.ops.object.subdivision_shading(scheme=scheme, levels=levels)
@@ -144,8 +146,17 @@ def run_live(addon, base, scheme, levels, moved=None, again=False):
         blend_factor = 0.5
         if again:
             bpy.ops.object.subdivision_shading(scheme=scheme, levels=levels, blend_factor=0.7)
-    t = timed(lambda: bpy.ops.object.subdivision_shading(
-        scheme=scheme, levels=levels, blend_factor=blend_factor))
+    def run():
+        bpy.ops.object.subdivision_shading(scheme=scheme, levels=levels,
+                                           blend_factor=blend_factor)
+    t = timed(run)
+    if moved is not None and again:
+        frames = []
+        for k in range(1, 4):
+            cage.attributes["position"].data.foreach_set("vector", moved * np.float32(1.0 + 0.01 * k))
+            cage.update()
+            frames.append(timed(run))
+        t = statistics.median(frames)
     drop(obj)
     return t
 
@@ -221,7 +232,7 @@ def bench_case(addon, scheme, mesh_name, levels, repeats):
     base = load_mesh(mesh_name)
     moved = moved_positions(base)
     times = {k: [] for k in ("ours", "redo blend", "deformed", "live blend", "blend again",
-                             "live deformed", "limit", "uniform", "apply")}
+                             "live deformed", "per frame", "limit", "uniform", "apply")}
     faces = 0
     for _ in range(repeats):
         t, faces = run_ours(addon, base, scheme, levels)
@@ -233,6 +244,7 @@ def bench_case(addon, scheme, mesh_name, levels, repeats):
         times["live blend"].append(run_live(addon, base, scheme, levels))
         times["blend again"].append(run_live(addon, base, scheme, levels, again=True))
         times["live deformed"].append(run_live(addon, base, scheme, levels, moved=moved))
+        times["per frame"].append(run_live(addon, base, scheme, levels, moved=moved, again=True))
         for mode in ("limit", "uniform", "apply"):
             times[mode].append(run_blender(base, levels, mode))
     med = {k: statistics.median(v) for k, v in times.items()}
@@ -244,9 +256,9 @@ def bench_case(addon, scheme, mesh_name, levels, repeats):
 
 def print_table(rows):
     print("\n| scheme | mesh, levels | faces out | ours (s) | redo blend | deformed | "
-          "live blend | blend again | live deformed | Blender limit | uniform | apply | ours / limit | ours / uniform | ours / apply | "
+          "live blend | blend again | live deformed | per frame | Blender limit | uniform | apply | ours / limit | ours / uniform | ours / apply | "
           "ns / face | peak MB / output MB |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         m = r["med"]
         print(f"| {r['scheme']} | {r['mesh']} {r['levels']} | {r['faces']:,} | {m['ours']:.3f} | "
@@ -255,6 +267,7 @@ def print_table(rows):
               f"{m['live blend']:.3f} ({m['live blend'] / m['ours']:.2f}x) | "
               f"{m['blend again']:.3f} ({m['blend again'] / m['ours']:.2f}x) | "
               f"{m['live deformed']:.3f} ({m['live deformed'] / m['ours']:.2f}x) | "
+              f"{m['per frame']:.3f} ({m['per frame'] / m['ours']:.2f}x) | "
               f"{m['limit']:.3f} | {m['uniform']:.3f} | {m['apply']:.3f} | "
               f"{m['ours'] / m['limit']:.1f} | {m['ours'] / m['uniform']:.2f} | "
               f"{m['ours'] / m['apply']:.2f} | {1e9 * m['ours'] / r['faces']:.0f} | "
