@@ -147,11 +147,40 @@ def vertex_normals(topo, positions, weighting="ANGLE"):
     return vertex_normals_checked(topo, positions, weighting)[0]
 
 
+def _quad_corners(topo, xyz):
+    """The positions of every quad's four corners, as columns: four (x, y, z) of (F,).
+
+    Each corner is gathered once, and the angle and area formulas below read
+    its neighbours in the face from these (no per-corner next/previous links).
+    """
+    q = topo.corner_verts.reshape(-1, 4)
+    return [tuple(c[np.ascontiguousarray(q[:, j])] for c in xyz) for j in range(4)]
+
+
+def _quad_angles(corners):
+    """The four corner angles of every quad, per corner (4F,)."""
+    out = np.empty((corners[0][0].size, 4))
+    for j in range(4):
+        here = corners[j]
+        d = tuple(a - b for a, b in zip(corners[(j + 1) % 4], here))     # outgoing edge
+        back = tuple(a - b for a, b in zip(corners[(j - 1) % 4], here))  # incoming, reversed
+        cx, cy, cz = _cross(d, back)
+        dot = d[0] * back[0] + d[1] * back[1] + d[2] * back[2]
+        out[:, j] = np.arctan2(np.sqrt(cx * cx + cy * cy + cz * cz), dot)
+    return out.ravel()
+
+
 def _corner_sums(topo, area, angle):
     out = np.empty((topo.n_verts, 3))
-    cf = topo.corner_face
+    size = uniform_face_size(topo)
+    cf = None if size is not None else topo.corner_face
     for k in range(3):
-        w = area[k][cf] if angle is None else area[k][cf] * angle
+        if size is not None:  # every face has `size` corners: repeat, no gather
+            w = np.repeat(area[k], size)
+            if angle is not None:
+                w *= angle
+        else:
+            w = area[k][cf] if angle is None else area[k][cf] * angle
         out[:, k] = np.bincount(topo.corner_verts, weights=w, minlength=topo.n_verts)
     return out
 
@@ -171,10 +200,15 @@ def vertex_normals_checked(topo, positions, weighting="ANGLE"):
     if weighting not in NORMAL_WEIGHTING:
         raise ValueError(f"unknown normal weighting {weighting!r}")
     xyz = _columns(positions)
-    triangles = uniform_face_size(topo) == 3
-    if triangles:  # one gather per corner serves the areas and the angles
+    size = uniform_face_size(topo)
+    if size == 3:  # one gather per corner serves the areas and the angles
         edges = _triangle_edges(topo, xyz)
         area = tuple(-0.5 * c for c in _cross(edges[0], edges[2]))  # (p1-p0) x (p2-p0) / 2
+    elif size == 4:  # likewise
+        corners = _quad_corners(topo, xyz)
+        diagonals = (tuple(a - b for a, b in zip(corners[2], corners[0])),
+                     tuple(a - b for a, b in zip(corners[3], corners[1])))
+        area = tuple(0.5 * c for c in _cross(*diagonals))
     else:
         area = _face_area_columns(topo, xyz)
     unit = area
@@ -184,16 +218,19 @@ def vertex_normals_checked(topo, positions, weighting="ANGLE"):
         unit = tuple(c * scale for c in area)
     angle = None
     if weighting == "ANGLE":
-        angle = (_triangle_angles(edges, 2.0 * length) if triangles
+        angle = (_triangle_angles(edges, 2.0 * length) if size == 3
+                 else _quad_angles(corners) if size == 4
                  else _corner_angle_columns(topo, xyz))
     sums = _corner_sums(topo, unit, angle)
     length = np.sqrt(np.einsum("ij,ij->i", sums, sums))
-    used = topo.vert_face_count > 0
-    weak = np.flatnonzero(used & ~(length > 1e-300))
-    if weak.size and weighting != "AREA":
-        sums[weak] = _corner_sums(topo, area, None)[weak]
-        length[weak] = np.sqrt(np.einsum("ij,ij->i", sums[weak], sums[weak]))
-    undefined = int(np.count_nonzero(used & ~(length > 1e-300)))
+    undefined = 0
+    if not np.all(length > 1e-300):  # rare: zero-area faces, or vertices in no face
+        used = topo.vert_face_count > 0
+        weak = np.flatnonzero(used & ~(length > 1e-300))
+        if weak.size and weighting != "AREA":
+            sums[weak] = _corner_sums(topo, area, None)[weak]
+            length[weak] = np.sqrt(np.einsum("ij,ij->i", sums[weak], sums[weak]))
+        undefined = int(np.count_nonzero(used & ~(length > 1e-300)))
     return normalize(sums), undefined
 
 
