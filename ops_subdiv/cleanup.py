@@ -47,6 +47,10 @@ class Cleaned:
         The input face of every face; None when no face was removed.
     warnings : list of str
         One sentence per kind of change.
+    edge_groups : tuple or None
+        :func:`~ops_subdiv.topology.group_sorted` of these corners' edge keys,
+        found while looking for fans, for the Topology to reuse (None when
+        vertices were copied, which changes the keys).
     """
 
     n_verts: int
@@ -56,6 +60,7 @@ class Cleaned:
     corner_origin: np.ndarray = None
     face_origin: np.ndarray = None
     warnings: list = field(default_factory=list)
+    edge_groups: tuple = None
 
 
 def _faces_of(face_offsets):
@@ -169,12 +174,16 @@ def _fans(n_verts, cv, fo, cut=None):
     label : (C,) int
         Corners at the same vertex with the same label lie in one fan.
     nonmanifold_edges, inconsistent_edges : int
+    edge_groups : tuple
+        ``group_sorted`` of the edge keys ``min * max(n_verts, 1) + max`` of
+        every half-edge, as :class:`~ops_subdiv.topology.Topology` makes them.
     """
     sizes, _ = _faces_of(fo)
     nxt = _next_corner(fo, sizes)
     a, b = cv, cv[nxt]
     lo, hi = np.minimum(a, b), np.maximum(a, b)
-    order, starts, edge = group_sorted(lo * max(n_verts, 1) + hi)
+    edge_groups = group_sorted(lo * max(n_verts, 1) + hi)
+    order, starts, edge = edge_groups
     count = np.bincount(edge)
     # a proper edge has two half-edges running opposite ways
     first = order[starts]
@@ -199,7 +208,8 @@ def _fans(n_verts, cv, fo, cut=None):
         label = label[label]
         if np.array_equal(label, before):
             break
-    return label, int(np.count_nonzero(count > 2)), int(np.count_nonzero(two & ~opposite))
+    return (label, int(np.count_nonzero(count > 2)), int(np.count_nonzero(two & ~opposite)),
+            edge_groups)
 
 
 def _copy_per_fan(n_verts, cv, label):
@@ -213,6 +223,12 @@ def _copy_per_fan(n_verts, cv, label):
     split : (k,) int
         The vertices that were copied.
     """
+    # a fan's corners share its smallest corner's label: one fan per vertex (the
+    # usual case) when every corner has its vertex's smallest label
+    smallest = np.full(n_verts, cv.size, dtype=INDEX)
+    np.minimum.at(smallest, cv, label)
+    if np.array_equal(smallest[cv], label):
+        return cv, None, np.zeros(0, dtype=INDEX)
     order, starts, group = group_sorted(cv * max(cv.size, 1) + label)
     group_vert = cv[order[starts]]
     first_of_vert = np.ones(starts.size, dtype=bool)
@@ -255,10 +271,12 @@ def split_along(n_verts, corner_verts, face_offsets, cut):
 
 
 def _split_fans(n_verts, cv, fo, warnings):
-    label, bad_edges, flipped = _fans(n_verts, cv, fo)
+    """Corners with one vertex per fan, the vertex origins (None: no copies), and
+    the edge grouping of the corners when they are unchanged (else None)."""
+    label, bad_edges, flipped, edge_groups = _fans(n_verts, cv, fo)
     new_cv, origin, split = _copy_per_fan(n_verts, cv, label)
     if origin is None:
-        return cv, None
+        return cv, None, edge_groups
     parts = []
     if bad_edges:
         parts.append(f"{bad_edges} edge(s) shared by more than two faces")
@@ -269,7 +287,7 @@ def _split_fans(n_verts, cv, fo, warnings):
     warnings.append(f"non-manifold mesh cut into manifold pieces{causes}: {split.size} "
                     f"vertex(es) where separate fans of faces meet were split "
                     f"(vertices {first_indices(split)})")
-    return new_cv, origin
+    return new_cv, origin, None
 
 
 def clean(n_verts, corner_verts, face_offsets):
@@ -306,11 +324,11 @@ def clean(n_verts, corner_verts, face_offsets):
             corner_origin, face_origin = corner_origin[kept], face_origin[faces]
     if fo.size == 1:
         raise SubdivisionError("the mesh has no faces to subdivide")
-    cv, vertex_origin = _split_fans(n_verts, cv, fo, warnings)
+    cv, vertex_origin, edge_groups = _split_fans(n_verts, cv, fo, warnings)
     n_out = n_verts if vertex_origin is None else vertex_origin.size
     changed = corner_origin.size != len(corner_verts)
     return Cleaned(
         n_verts=n_out, corner_verts=cv, face_offsets=fo, vertex_origin=vertex_origin,
         corner_origin=corner_origin if changed else None,
         face_origin=face_origin if face_origin.size != len(face_offsets) - 1 else None,
-        warnings=warnings)
+        warnings=warnings, edge_groups=edge_groups)

@@ -404,7 +404,7 @@ class Plan:
             self.input_face_offsets = np.array(face_offsets, dtype=INDEX)
             self.cleaned = clean(n_verts, corner_verts, face_offsets)
             c = self.cleaned
-            self.base = Topology(c.n_verts, c.corner_verts, c.face_offsets)
+            self.base = Topology(c.n_verts, c.corner_verts, c.face_offsets, c.edge_groups)
             es, vs = _crease_arrays(self.base, c.vertex_origin, self.input_creases)
         self.levels = _refine_all(self.base, settings, settings.levels, es, vs, clock)
         origin = (np.arange(self.base.n_faces, dtype=INDEX) if c.face_origin is None

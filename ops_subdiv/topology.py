@@ -76,6 +76,10 @@ class Topology:
     face_offsets : (F + 1,) int array
         ``face_offsets[f]`` is the first corner of face ``f``;
         ``face_offsets[-1] == C``.
+    edge_groups : tuple, optional
+        :func:`group_sorted` of the edge keys ``min * max(n_verts, 1) + max``
+        of every corner's half-edge, when the caller has it already (the
+        clean-up does): the sort is not done twice.
 
     Attributes
     ----------
@@ -111,7 +115,8 @@ class Topology:
         opposite winding, and boundary vertices where two boundaries touch.
     """
 
-    def __init__(self, n_verts, corner_verts, face_offsets):
+    def __init__(self, n_verts, corner_verts, face_offsets, edge_groups=None):
+        self._edge_groups = edge_groups
         self.n_verts = int(n_verts)
         self.corner_verts = np.ascontiguousarray(corner_verts, dtype=INDEX)
         self.face_offsets = np.ascontiguousarray(face_offsets, dtype=INDEX)
@@ -155,7 +160,10 @@ class Topology:
                 f"{faces.size} face(s) use the same vertex twice in a row "
                 f"(faces {first_indices(faces)})")
         lo, hi = np.minimum(a, b), np.maximum(a, b)
-        order, starts, corner_edge = group_sorted(lo * max(self.n_verts, 1) + hi)
+        groups, self._edge_groups = self._edge_groups, None
+        if groups is None:
+            groups = group_sorted(lo * max(self.n_verts, 1) + hi)
+        order, starts, corner_edge = groups
         count = np.diff(np.append(starts, order.size))
         edges = np.stack([lo[order[starts]], hi[order[starts]]], axis=1)
 

@@ -96,3 +96,19 @@ def test_face_corner_pairs_of_a_quad_mesh_match_the_general_rule():
         keep = general[0] < topo.n_corners
         for got, want in zip(fast, general):
             np.testing.assert_array_equal(got, want[keep])
+
+
+@pytest.mark.parametrize("name, copies", [
+    ("hexaSphere.obj", False), ("mixedFaring.obj", False), ("hand_lowres.obj", False),
+    ("grid_holes.obj", True), ("nonmanifold_vertex.obj", True), ("nonmanifold_edge.obj", True)])
+def test_the_clean_up_s_edge_grouping_gives_the_same_topology_as_sorting_anew(name, copies):
+    from subdivision_shading.ops_subdiv.cleanup import clean
+    p, cv, fo = read_obj(name)
+    c = clean(len(p), cv, fo)
+    assert (c.vertex_origin is not None) == copies
+    # with copied vertices the keys changed, so there is nothing to reuse
+    assert (c.edge_groups is None) == copies
+    reused = Topology(c.n_verts, c.corner_verts, c.face_offsets, c.edge_groups)
+    fresh = Topology(c.n_verts, c.corner_verts, c.face_offsets)
+    for name_ in ("edges", "corner_edge", "edge_corners", "corner_twin", "valence"):
+        assert np.array_equal(getattr(reused, name_), getattr(fresh, name_))
