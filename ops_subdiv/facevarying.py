@@ -70,17 +70,16 @@ def smooth_level(topo, ids, values):
     prv, twin = topo.corner_prev, topo.corner_twin
     n_ids, width = values.shape
     val = _gather_rows(values, ids)                    # per corner
+    val_next = _next_per_corner(topo, val)
     m = uniform_face_size(topo)
     if m is not None:  # every face has m corners (each level after the first): no gathers
         per_face = val.reshape(-1, m, width)
-        val_next = _next_per_corner(topo, val)
         centroid = per_face[:, 0] + per_face[:, 1]
         for k in range(2, m):
             centroid += per_face[:, k]
         centroid /= values.dtype.type(m)
         corner_centroid = np.repeat(centroid, m, axis=0)
     else:
-        val_next = val[topo.corner_next]
         size = topo.face_sizes[:, None].astype(values.dtype)
         centroid = np.add.reduceat(val, topo.face_offsets[:-1], axis=0) / size
         corner_centroid = centroid[topo.corner_face]

@@ -116,7 +116,6 @@ class Topology:
     """
 
     def __init__(self, n_verts, corner_verts, face_offsets, edge_groups=None):
-        self._edge_groups = edge_groups
         self.n_verts = int(n_verts)
         self.corner_verts = np.ascontiguousarray(corner_verts, dtype=INDEX)
         self.face_offsets = np.ascontiguousarray(face_offsets, dtype=INDEX)
@@ -125,7 +124,7 @@ class Topology:
         self.n_faces = self.face_sizes.size
         self.n_corners = self.corner_verts.size
         self._build_corner_links()
-        self._build_edges()
+        self._build_edges(edge_groups)
         self._build_vertex_counts()
 
     # -- construction -----------------------------------------------------
@@ -150,7 +149,7 @@ class Topology:
         prv[fo[:-1]] = fo[1:] - 1
         return nxt, prv
 
-    def _build_edges(self):
+    def _build_edges(self, groups=None):
         a = self.corner_verts
         b = a[self.corner_next]
         repeated = a == b
@@ -160,7 +159,6 @@ class Topology:
                 f"{faces.size} face(s) use the same vertex twice in a row "
                 f"(faces {first_indices(faces)})")
         lo, hi = np.minimum(a, b), np.maximum(a, b)
-        groups, self._edge_groups = self._edge_groups, None
         if groups is None:
             groups = group_sorted(lo * max(self.n_verts, 1) + hi)
         order, starts, corner_edge = groups
