@@ -12,19 +12,28 @@ Entry point::
                        scheme="LOOP", levels=3, normal_level=1)
     result.positions, result.corner_verts, result.face_offsets, result.normals
 
-Modules: :mod:`.cleanup` (any polygon soup made manifold, with warnings),
-:mod:`.topology` (connectivity from flat arrays), :mod:`.stencils` (the
-sparse linear maps), :mod:`.refinement` (child connectivity), :mod:`.loop`,
-:mod:`.butterfly`, :mod:`.catmull_clark` (the masks), :mod:`.facevarying`
-(UV maps smoothed inside their islands), :mod:`.normals` (surface normals,
-spherical averages), :mod:`.pipeline` (plans, level by level).
+Modules, each importing only those listed before it (and :mod:`.errors`,
+:mod:`.clock`): :mod:`.topology` (connectivity from flat arrays),
+:mod:`.cleanup` (any polygon soup made manifold, with warnings),
+:mod:`.stencils` (the sparse linear maps), :mod:`.refinement` (child
+connectivity), :mod:`.creases` (semi-sharp crease rules), :mod:`.loop`,
+:mod:`.butterfly`, :mod:`.catmull_clark` (the masks), :mod:`.schemes` (one
+record per scheme, and refinement level by level), :mod:`.normals` (surface
+normals, spherical averages), :mod:`.settings` (what to compute),
+:mod:`.facevarying` (UV maps smoothed inside their islands), :mod:`.sharp`
+(the mesh cut along sharp edges, for the normals), :mod:`.plan` (every
+level's tables for one topology), :mod:`.result` (the refined mesh and the
+blend of its normals), :mod:`.pipeline` (:func:`subdivide`, :func:`evaluate`).
 """
 
 from .errors import SubdivisionError
-from .pipeline import Plan, SubdivisionResult, evaluate, irregular_vertices, subdivide
+from .pipeline import evaluate, subdivide
+from .plan import Plan
+from .result import SubdivisionResult
+from .schemes import SCHEMES, Scheme, irregular_vertices
 from .settings import CHOICES, Settings
 from .stencils import StencilTable
 from .topology import Topology
 
 __all__ = ["subdivide", "Plan", "evaluate", "Settings", "SubdivisionError", "SubdivisionResult",
-           "StencilTable", "Topology", "irregular_vertices", "CHOICES"]
+           "StencilTable", "Topology", "irregular_vertices", "CHOICES", "SCHEMES", "Scheme"]

@@ -29,7 +29,7 @@ Boundaries (our rules, chosen to stay affine and interpolating):
 
 * A **boundary edge** uses the 4-point curve rule -1/16, 9/16, 9/16, -1/16
   over its neighbours along the boundary, so a boundary is refined as a curve
-  of its own (paper Fig. 3).
+  of its own (normals too: Alexa & Boubekeur 2008, Fig. 3).
 * An **interior edge touching the boundary** uses the extraordinary stencil
   of an end that is an extraordinary *interior* vertex (its one-ring is
   complete); otherwise the 8-point stencil, where a wing vertex that does not
@@ -45,11 +45,10 @@ for meshes with arbitrary topology*, SIGGRAPH 1996.
 
 import numpy as np
 
-from .errors import SubdivisionError, first_indices
-from .creases import VertexMix
-from .loop import require_triangles
-from .refinement import triangle_split
 from .clock import NO_CLOCK
+from .creases import VertexMix
+from .errors import SubdivisionError, first_indices
+from .refinement import triangle_split
 from .stencils import StencilBuilder, kept
 from .topology import INDEX
 
@@ -175,17 +174,20 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
     Parameters
     ----------
     topo : Topology
-        A triangle mesh (``V`` vertices, ``E`` edges).
-    edge_sharpness, vertex_sharpness : (E,), (V,) float, optional
-        Creases (:mod:`.creases`).  An edge of sharpness >= 1 is refined like
-        a boundary (the 4-point rule along its crease chain) and wings are
-        reflected across it; a fractional edge blends the 4-point and the
-        smooth point by its sharpness.  Butterfly interpolates, so vertex
-        sharpness changes nothing.
-
+        A triangle mesh (``V`` vertices, ``E`` edges); :meth:`.schemes.Scheme.refine`
+        checks that every face is a triangle.
+    edge_sharpness : (E,) float, optional
+        Crease sharpness of every edge (:mod:`.creases`).  An edge of
+        sharpness >= 1 is refined like a boundary (the 4-point rule along its
+        crease chain) and wings are reflected across it; a fractional edge
+        blends the 4-point and the smooth point by its sharpness.
+    vertex_sharpness : (V,) float, optional
+        Corner sharpness of every vertex: Butterfly interpolates, so it
+        changes nothing here; it is passed down to the child level.
     clock : Clock, optional
         Times the split as ``'topology'`` and the masks as ``'stencils'``
         (:mod:`.clock`).
+
     Returns
     -------
     Refinement
@@ -195,10 +197,8 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
     Raises
     ------
     SubdivisionError
-        If a face is not a triangle, or the faces around an extraordinary
-        vertex do not form a single fan.
+        If the faces around an extraordinary vertex do not form a single fan.
     """
-    require_triangles(topo, "Butterfly")
     with clock("topology"):
         level = triangle_split(topo)
     with clock("stencils"):
@@ -215,7 +215,7 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
         crease = np.flatnonzero(w > 0)
         _add_four_point(b, topo, rows[crease], topo.edges[crease], hard, w[crease])
 
-        # smooth (and partly sharp) interior edges
+        # smooth (and partly creased) interior edges
         inner = np.flatnonzero(w < 1.0)
         keep = 1.0 - w[inner]
         h0, h1 = topo.edge_corners[inner, 0], topo.edge_corners[inner, 1]

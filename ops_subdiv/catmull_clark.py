@@ -11,7 +11,8 @@ Masks for a face of ``m`` corners and an interior vertex of valence ``n``
     boundary edge point      boundary vertex ('ALL')     corner ('PRESERVE_CORNERS')
     1/2 --- 1/2              1/8 -- 3/4 -- 1/8            1 (stays put)
 
-Boundaries follow the cubic B-spline curve rules (paper Fig. 3).  With
+Boundaries follow the cubic B-spline curve rules (normals on boundaries:
+Alexa & Boubekeur 2008, Fig. 3).  With
 ``boundary_smooth='ALL'`` (Blender's default) every boundary vertex takes the
 curve rule; with ``'PRESERVE_CORNERS'`` a boundary vertex with only one face
 (two boundary edges meeting at a corner) is kept in place, as Blender's
@@ -25,10 +26,10 @@ on arbitrary topological meshes*, Computer-Aided Design 10(6), 1978.
 
 import numpy as np
 
+from .clock import NO_CLOCK
+from .creases import VertexMix
 from .errors import SubdivisionError
 from .refinement import face_corner_pairs, quad_split, uniform_face_size
-from .creases import VertexMix
-from .clock import NO_CLOCK
 from .stencils import StencilBuilder, kept
 
 BOUNDARY_SMOOTH = ("ALL", "PRESERVE_CORNERS")
@@ -43,15 +44,16 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
     topo : Topology
         Any polygon mesh (``V`` vertices, ``E`` edges, ``F`` faces).
     boundary_smooth : {'ALL', 'PRESERVE_CORNERS'}
+        Boundary corners (vertices with one face) smoothed, or kept in place.
     edge_sharpness : (E,) float, optional
         Crease sharpness of every edge (0 = smooth; OpenSubdiv's units: an
         edge of sharpness ``s`` stays a crease for ``s`` levels).
     vertex_sharpness : (V,) float, optional
         Corner sharpness of every vertex.
-
     clock : Clock, optional
         Times the split as ``'topology'`` and the masks as ``'stencils'``
         (:mod:`.clock`).
+
     Returns
     -------
     Refinement
@@ -60,17 +62,22 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
         sharpness, ``child_edge_sharpness`` and ``child_vertex_sharpness``
         hold the child level's (uniform rule: one less per level).
 
+    Raises
+    ------
+    SubdivisionError
+        If ``boundary_smooth`` is not one of :data:`BOUNDARY_SMOOTH`.
+
     Notes
     -----
     Semi-sharp creases (DeRose, Kass & Truong 1998, as in OpenSubdiv):
 
     * an edge point of sharpness ``s`` is ``w`` times the midpoint plus
       ``1 - w`` times the smooth point, ``w = min(s, 1)``;
-    * a vertex takes the smooth (0 or 1 sharp edges: dart), crease (2: 3/4 of
-      itself, 1/8 of each sharp neighbour) or corner (more, or a sharp
-      vertex: it stays) rule; where the rule changes from this level to the
-      next, the two masks are blended with the mean sharpness of what turns
-      smooth (clamped to 1).
+    * a vertex takes the smooth (0 or 1 creased edges: dart), crease (2: 3/4
+      of itself, 1/8 of each neighbour along them) or corner (more, or a
+      vertex sharpness > 0: it stays) rule; where the rule changes from this
+      level to the next, the two masks are blended with the mean sharpness of
+      what turns smooth (clamped to 1).
     """
     if boundary_smooth not in BOUNDARY_SMOOTH:
         raise SubdivisionError(
@@ -127,7 +134,7 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
         owner, pd, pm = kept(cs[owner] > 0, owner, pd, pm)
         b.add(owner, cv[pd], cs[owner] / (n[owner] ** 2 * pm))
 
-        mix.add_sharp_masks(b, topo)
+        mix.add_crease_and_corner_masks(b, topo)
 
         level.stencil = b.build()
         mix.pass_down(level, topo)

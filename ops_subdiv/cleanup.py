@@ -164,15 +164,16 @@ def _drop_duplicates(cv, fo, warnings, face_names):
 
 
 def _fans(n_verts, cv, fo, cut=None):
-    """Label every corner with its fan; count the edge problems that cut fans.
+    """The fan of every corner; count the edge problems that cut fans.
 
     ``cut`` (C,) bool, optional, marks half-edges (by their first corner) that
     separate fans even where the edge is proper (sharp edges).
 
     Returns
     -------
-    label : (C,) int
-        Corners at the same vertex with the same label lie in one fan.
+    fan : (C,) int
+        Every corner's fan, named by the fan's smallest corner: corners at
+        the same vertex with the same value lie in one fan.
     nonmanifold_edges, inconsistent_edges : int
     edge_groups : tuple
         ``group_sorted`` of the edge keys ``min * max(n_verts, 1) + max`` of
@@ -200,19 +201,19 @@ def _fans(n_verts, cv, fo, cut=None):
     # corner c (at v) and the corner at v after its twin half-edge share an edge
     c = np.flatnonzero(twin >= 0)
     d = nxt[twin[c]]
-    label = np.arange(cv.size, dtype=INDEX)
+    fan = np.arange(cv.size, dtype=INDEX)
     while True:
-        before = label.copy()
-        np.minimum.at(label, c, label[d])
-        np.minimum.at(label, d, label[c])
-        label = label[label]
-        if np.array_equal(label, before):
+        before = fan.copy()
+        np.minimum.at(fan, c, fan[d])
+        np.minimum.at(fan, d, fan[c])
+        fan = fan[fan]
+        if np.array_equal(fan, before):
             break
-    return (label, int(np.count_nonzero(count > 2)), int(np.count_nonzero(two & ~opposite)),
+    return (fan, int(np.count_nonzero(count > 2)), int(np.count_nonzero(two & ~opposite)),
             edge_groups)
 
 
-def _copy_per_fan(n_verts, cv, label):
+def _copy_per_fan(n_verts, cv, fan):
     """One vertex per fan: the first fan of a vertex keeps it, the others get copies.
 
     Returns
@@ -220,16 +221,16 @@ def _copy_per_fan(n_verts, cv, label):
     new_cv : (C,) int
     origin : (V',) int or None
         The original vertex of every vertex (None when nothing was copied).
-    split : (k,) int
+    copied : (k,) int
         The vertices that were copied.
     """
-    # a fan's corners share its smallest corner's label: one fan per vertex (the
-    # usual case) when every corner has its vertex's smallest label
+    # a fan is named by its smallest corner: one fan per vertex (the usual
+    # case) when every corner's fan is the smallest at its vertex
     smallest = np.full(n_verts, cv.size, dtype=INDEX)
-    np.minimum.at(smallest, cv, label)
-    if np.array_equal(smallest[cv], label):
+    np.minimum.at(smallest, cv, fan)
+    if np.array_equal(smallest[cv], fan):
         return cv, None, np.zeros(0, dtype=INDEX)
-    order, starts, group = group_sorted(cv * max(cv.size, 1) + label)
+    order, starts, group = group_sorted(cv * max(cv.size, 1) + fan)
     group_vert = cv[order[starts]]
     first_of_vert = np.ones(starts.size, dtype=bool)
     first_of_vert[1:] = group_vert[1:] != group_vert[:-1]
@@ -242,7 +243,7 @@ def _copy_per_fan(n_verts, cv, label):
     return new_id[group], origin, np.unique(group_vert[extra])
 
 
-def split_along(n_verts, corner_verts, face_offsets, cut):
+def cut_along(n_verts, corner_verts, face_offsets, cut):
     """Copy vertices so that the marked half-edges become boundaries.
 
     Used for sharp edges: the normal field is refined on the mesh cut along
@@ -265,16 +266,16 @@ def split_along(n_verts, corner_verts, face_offsets, cut):
     """
     cv = np.asarray(corner_verts, dtype=INDEX)
     fo = np.asarray(face_offsets, dtype=INDEX)
-    label = _fans(n_verts, cv, fo, np.asarray(cut, dtype=bool))[0]
-    new_cv, origin, _ = _copy_per_fan(n_verts, cv, label)
+    fan = _fans(n_verts, cv, fo, np.asarray(cut, dtype=bool))[0]
+    new_cv, origin, _ = _copy_per_fan(n_verts, cv, fan)
     return new_cv, origin
 
 
-def _split_fans(n_verts, cv, fo, warnings):
+def _cut_fans(n_verts, cv, fo, warnings):
     """Corners with one vertex per fan, the vertex origins (None: no copies), and
     the edge grouping of the corners when they are unchanged (else None)."""
-    label, bad_edges, flipped, edge_groups = _fans(n_verts, cv, fo)
-    new_cv, origin, split = _copy_per_fan(n_verts, cv, label)
+    fan, bad_edges, flipped, edge_groups = _fans(n_verts, cv, fo)
+    new_cv, origin, copied = _copy_per_fan(n_verts, cv, fan)
     if origin is None:
         return cv, None, edge_groups
     parts = []
@@ -284,9 +285,9 @@ def _split_fans(n_verts, cv, fo, warnings):
         parts.append(f"{flipped} edge(s) between faces of opposite winding "
                      "(recalculate normals to join them)")
     causes = f" at {'; '.join(parts)}" if parts else ""
-    warnings.append(f"non-manifold mesh cut into manifold pieces{causes}: {split.size} "
+    warnings.append(f"non-manifold mesh cut into manifold pieces{causes}: {copied.size} "
                     f"vertex(es) where separate fans of faces meet were split "
-                    f"(vertices {first_indices(split)})")
+                    f"(vertices {first_indices(copied)})")
     return new_cv, origin, None
 
 
@@ -324,7 +325,7 @@ def clean(n_verts, corner_verts, face_offsets):
             corner_origin, face_origin = corner_origin[kept], face_origin[faces]
     if fo.size == 1:
         raise SubdivisionError("the mesh has no faces to subdivide")
-    cv, vertex_origin, edge_groups = _split_fans(n_verts, cv, fo, warnings)
+    cv, vertex_origin, edge_groups = _cut_fans(n_verts, cv, fo, warnings)
     n_out = n_verts if vertex_origin is None else vertex_origin.size
     changed = corner_origin.size != len(corner_verts)
     return Cleaned(

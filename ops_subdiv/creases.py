@@ -3,13 +3,13 @@ Kass & Truong 1998; the rules OpenSubdiv implements, shared by Catmull-Clark
 and Loop).
 
 Every edge has a sharpness ``s`` (0 = smooth; boundaries are infinitely
-sharp) and every vertex one too.  Per level:
+sharp) and every vertex one too; an edge with ``s > 0`` is *creased*.  Per level:
 
 * an edge point of sharpness ``s`` is ``w`` times the midpoint plus
   ``1 - w`` times the scheme's smooth point, ``w = min(s, 1)``;
-* a vertex follows the *smooth* rule (0 or 1 sharp edges: a dart), the
-  *crease* rule (2 sharp edges: 3/4 of itself, 1/8 of each sharp neighbour),
-  or the *corner* rule (more, or a sharp vertex: it stays);
+* a vertex follows the *smooth* rule (0 or 1 creased edges: a dart), the
+  *crease* rule (2 creased edges: 3/4 of itself, 1/8 of each neighbour along
+  them), or the *corner* rule (more, or a vertex sharpness > 0: it stays);
 * where the rule changes from this level to the next, the two masks are
   blended with the mean sharpness of what turns smooth, clamped to 1;
 * the children's sharpness is one less ("uniform" creasing).
@@ -20,8 +20,51 @@ import numpy as np
 SMOOTH, CREASE, CORNER = 0, 1, 2
 
 
+def crease_sharpness(topo, vertex_origin, creases):
+    """Per-edge and per-vertex sharpness of ``topo`` from the input's creases.
+
+    Parameters
+    ----------
+    topo : Topology
+        The mesh the sharpness is for (``V`` vertices, ``E`` edges).
+    vertex_origin : (V,) int or None
+        The input vertex under every vertex of ``topo`` (None: the same
+        numbering).
+    creases : tuple or None
+        ``(pairs, edge_sharpness, vertex_sharpness)`` in the input's
+        numbering, checked (:func:`.plan.as_creases`): vertex pairs (S, 2)
+        of crease edges, their sharpness (S,), and a sharpness per input
+        vertex or None.
+
+    Returns
+    -------
+    edge_sharpness : (E,) float64 or None
+        None (both are) when ``creases`` is None.
+    vertex_sharpness : (V,) float64 or None
+    """
+    if creases is None:
+        return None, None
+    pairs, edge_values, vertex_values = creases
+    es = np.zeros(topo.n_edges)
+    hit = topo.find_edges(pairs, vertex_origin)
+    es[hit >= 0] = np.asarray(edge_values, dtype=np.float64)[hit[hit >= 0]]
+    vs = np.zeros(topo.n_verts)
+    if vertex_values is not None:
+        origin = np.arange(topo.n_verts) if vertex_origin is None else vertex_origin
+        vs = np.asarray(vertex_values, dtype=np.float64)[origin]
+    return es, vs
+
+
 def vertex_rules(topo, edge_sharpness, vertex_sharpness):
     """The rule of every vertex: SMOOTH (or dart), CREASE or CORNER.
+
+    Parameters
+    ----------
+    topo : Topology
+        ``V`` vertices, ``E`` edges.
+    edge_sharpness : (E,) float
+        Boundaries included (infinite).
+    vertex_sharpness : (V,) float
 
     Returns
     -------
@@ -110,14 +153,14 @@ class VertexMix:
         """(V,) weight of the scheme's smooth vertex mask."""
         return self.coef[:, SMOOTH]
 
-    def add_sharp_masks(self, builder, topo):
+    def add_crease_and_corner_masks(self, builder, topo):
         """Add the crease and corner parts of every vertex mask to ``builder``."""
         cc = self.coef[:, CREASE]
         rows = np.flatnonzero(cc > 0)
         builder.add(rows, rows, 0.75 * cc[rows])
         for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]),
                          (topo.edges[:, 1], topo.edges[:, 0])) if rows.size else ():
-            # the sharp edges of the level whose rule is the crease rule
+            # the creased edges of the level whose rule is the crease rule
             sharp = np.where(self.rule[src] == CREASE, self._es_all > 0, self._es_next > 0)
             t = (cc[src] > 0) & sharp
             builder.add(src[t], dst[t], 0.125 * cc[src[t]])

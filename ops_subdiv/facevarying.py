@@ -22,6 +22,7 @@ way :mod:`.refinement` derives the connectivity.
 
 import numpy as np
 
+from .loop import loop_beta
 from .refinement import uniform_face_size
 from .topology import INDEX
 
@@ -130,8 +131,6 @@ def smooth_level_triangles(topo, ids, values):
     Parameters and returns as :func:`smooth_level`, for a triangle mesh and
     the child numbering of :func:`.refinement.triangle_split`.
     """
-    from .loop import loop_beta
-
     n_c = topo.n_corners
     nxt, prv, twin = topo.corner_next, topo.corner_prev, topo.corner_twin
     val = values[ids]

@@ -11,8 +11,8 @@ Loop's original choice)::
           1/8                  beta --- beta
 
 Boundary edges use the two-point rule and boundary vertices the cubic B-spline
-rule along the boundary curve (as in the paper's Fig. 3), so a boundary is
-refined as a curve on its own.  Creased edges follow the same rules
+rule along the boundary curve, so a boundary is refined as a curve on its own
+(normals too: Alexa & Boubekeur 2008, Fig. 3).  Creased edges follow the same rules
 (:mod:`.creases`).  Vertices in no face stay where they are.
 
 Reference: C. Loop, *Smooth subdivision surfaces based on triangles*,
@@ -21,10 +21,9 @@ Master's thesis, University of Utah, 1987.
 
 import numpy as np
 
-from .errors import SubdivisionError, first_indices
-from .refinement import triangle_split
-from .creases import VertexMix
 from .clock import NO_CLOCK
+from .creases import VertexMix
+from .refinement import triangle_split
 from .stencils import StencilBuilder, kept
 
 
@@ -45,42 +44,29 @@ def loop_beta(valence):
     return (5.0 / 8.0 - (3.0 / 8.0 + 0.25 * np.cos(2.0 * np.pi / k)) ** 2) / k
 
 
-def require_triangles(topo, scheme_name):
-    """Raise :class:`SubdivisionError` unless every face is a triangle."""
-    bad = topo.face_sizes != 3
-    if bad.any():
-        raise SubdivisionError(
-            f"{scheme_name} subdivision needs triangles: {int(bad.sum())} of "
-            f"{topo.n_faces} faces have more corners (faces {first_indices(bad)}); "
-            "triangulate the mesh first")
-
-
 def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
     """One level of Loop subdivision, with semi-sharp creases.
 
     Parameters
     ----------
     topo : Topology
-        A triangle mesh (``V`` vertices, ``E`` edges).
-    edge_sharpness, vertex_sharpness : (E,), (V,) float, optional
-        Crease sharpness (see :mod:`.creases`; Hoppe et al. 1994 and
-        Biermann, Levin & Zorin 2000 for the crease rules of Loop).
-
+        A triangle mesh (``V`` vertices, ``E`` edges); :meth:`.schemes.Scheme.refine`
+        checks that every face is a triangle.
+    edge_sharpness : (E,) float, optional
+        Crease sharpness of every edge (see :mod:`.creases`; Hoppe et al.
+        1994 and Biermann, Levin & Zorin 2000 for the crease rules of Loop).
+    vertex_sharpness : (V,) float, optional
+        Corner sharpness of every vertex.
     clock : Clock, optional
         Times the split as ``'topology'`` and the masks as ``'stencils'``
         (:mod:`.clock`).
+
     Returns
     -------
     Refinement
         ``stencil`` is the ``(V + E, V)`` Loop map: rows ``0..V-1`` the
         updated old vertices, rows ``V..V+E-1`` the edge points in edge order.
-
-    Raises
-    ------
-    SubdivisionError
-        If a face is not a triangle.
     """
-    require_triangles(topo, "Loop")
     with clock("topology"):
         level = triangle_split(topo)
     with clock("stencils"):
@@ -89,7 +75,7 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
         mix = VertexMix(topo, edge_sharpness, vertex_sharpness)
 
         # vertices: Loop's smooth mask where the rule is smooth (or a dart); the
-        # crease rule (the boundary curve rule along two sharp edges) and corners
+        # crease rule (the boundary curve rule along two creased edges) and corners
         cs = mix.smooth
         smooth = cs > 0
         beta = np.zeros(v)
@@ -99,7 +85,7 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
         for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
             src, dst = kept(smooth[src], src, dst)
             b.add(src, dst, cs[src] * beta[src])
-        mix.add_sharp_masks(b, topo)
+        mix.add_crease_and_corner_masks(b, topo)
 
         # edge points: 3/8, 3/8, 1/8, 1/8 inside, the midpoint on boundaries and creases
         rows = v + np.arange(e)

@@ -1,10 +1,12 @@
 """Vertex normals, and weighted averages of normals on the sphere.
 
-Surface normals are computed from the geometry of a mesh (paper §4.1: "the
-angle-weighted average of incident face normals" works well).  Subdivided
-normals are weighted combinations of coarser normals with the weights of a
-stencil table, either linear-then-normalized or the spherical average of
-Buss & Fillmore (2001) that the paper describes in §3.
+Surface normals are computed from the geometry of a mesh (Alexa & Boubekeur
+2008 suggest "the angle-weighted average of incident faces normals", §3, and
+found normals computed from the mesh to work well, §4.1).  Subdivided normals
+are weighted combinations of coarser normals with the weights of a stencil
+table, either linear-then-normalized or the spherical average of Buss &
+Fillmore (2001) that the paper describes in §3.  :func:`normal_warnings`
+words the fallbacks for the result's warnings.
 """
 
 import numpy as np
@@ -364,3 +366,37 @@ def spherical_average(table, normals, tolerance=1e-6, max_iterations=20):
         n[active] = new
         moving[active[moved <= tolerance]] = False
     return n, iterations
+
+
+def normal_warnings(n_opposed=0, n_cancelled=0, undefined=0):
+    """What the normal computation had to fall back on, as sentences.
+
+    Parameters
+    ----------
+    n_opposed : int
+        Spherical averages that kept the linear average (:func:`opposed_rows`).
+    n_cancelled : int
+        Subdivided normals that cancelled out (:func:`linear_average`).
+    undefined : int
+        Vertex normals that point along +Z (:func:`vertex_normals_checked`).
+
+    Returns
+    -------
+    list of str
+        One sentence per count above 0, in this order: undefined, cancelled,
+        opposed.
+    """
+    out = []
+    if undefined:
+        out.append(f"{undefined} vertex normal(s) could not be defined (only zero-area faces "
+                   "around them); they point along +Z")
+    if n_cancelled:
+        out.append(f"{n_cancelled} subdivided normal(s) cancelled out (the normals in their "
+                   "mask point opposite ways) and took the normal of their heaviest mask "
+                   "vertex: raise Normal Level to start from a finer mesh's normals")
+    if n_opposed:
+        out.append(f"{n_opposed} spherical average(s) kept the linear average: the normals in "
+                   "their mask lie more than 90 degrees from their mean, so they share no "
+                   "hemisphere around it (paper §4.1); raise Normal Level to start from a "
+                   "finer mesh's normals")
+    return out

@@ -3,7 +3,8 @@
 Two splits cover the three schemes:
 
 * :func:`triangle_split` (Loop, modified Butterfly): every triangle becomes
-  four; a new vertex sits on every edge.
+  four; a new vertex sits on every edge.  :func:`require_triangles` is the
+  check those schemes need first.
 * :func:`quad_split` (Catmull-Clark): every n-gon becomes n quads; a new
   vertex sits on every edge and in every face.
 
@@ -22,6 +23,7 @@ from functools import cached_property
 
 import numpy as np
 
+from .errors import SubdivisionError, first_indices
 from .stencils import StencilBuilder, StencilTable
 from .topology import INDEX, Topology
 
@@ -37,14 +39,14 @@ class Refinement:
     topology : Topology
         The child mesh's connectivity, derived from the parent's without
         sorting.
-    face_parent : (F', ) int
+    face_parent : (F',) int
         The parent face of each child face.
     split : {'TRIANGLES', 'QUADS'}
         Which split made the child.
     stencil : StencilTable or None
         Child vertices from parent vertices by the scheme's masks (filled
         in by the scheme module).
-    new_irregular : (V', ) bool
+    new_irregular : (V',) bool
         Child vertices created by this step that are extraordinary (the
         face points of non-quad faces in Catmull-Clark).
 
@@ -61,14 +63,17 @@ class Refinement:
 
     @property
     def n_verts(self):
+        """int: vertices of the child mesh."""
         return self.topology.n_verts
 
     @property
     def corner_verts(self):
+        """(C',) int: the child mesh's ``corner_verts``."""
         return self.topology.corner_verts
 
     @property
     def face_offsets(self):
+        """(F' + 1,) int: the child mesh's ``face_offsets``."""
         return self.topology.face_offsets
 
     @cached_property
@@ -90,7 +95,7 @@ class Refinement:
 
         Returns
         -------
-        (C', ) or (C', k) float64
+        (C',) or (C', k) float64
         """
         v = np.asarray(values, dtype=np.float64)
         topo = self.parent
@@ -115,8 +120,39 @@ class Refinement:
             self.parent)
 
 
+def require_triangles(topo, label):
+    """Raise :class:`SubdivisionError` unless every face is a triangle.
+
+    Parameters
+    ----------
+    topo : Topology
+    label : str
+        The scheme's name in the message (:attr:`.schemes.Scheme.label`).
+
+    Raises
+    ------
+    SubdivisionError
+        If a face has more than three corners.
+    """
+    bad = topo.face_sizes != 3
+    if bad.any():
+        raise SubdivisionError(
+            f"{label} subdivision needs triangles: {int(bad.sum())} of "
+            f"{topo.n_faces} faces have more corners (faces {first_indices(bad)}); "
+            "triangulate the mesh first")
+
+
 def uniform_face_size(topo):
-    """The face size when every face has it and it is 3 or 4, else None."""
+    """The face size when every face has it and it is 3 or 4, else None.
+
+    Parameters
+    ----------
+    topo : Topology
+
+    Returns
+    -------
+    int or None
+    """
     sizes = topo.face_sizes
     if sizes.size and sizes[0] in (3, 4) and np.all(sizes == sizes[0]):
         return int(sizes[0])

@@ -2,20 +2,20 @@
 
 from dataclasses import dataclass, fields
 
+from .catmull_clark import BOUNDARY_SMOOTH
 from .errors import SubdivisionError
+from .normals import NORMAL_WEIGHTING
+from .schemes import SCHEMES
 
 CHOICES = {
-    "scheme": ("LOOP", "BUTTERFLY", "CATMULL_CLARK"),
-    "normal_weighting": ("ANGLE", "AREA", "UNIFORM", "CUSTOM"),
+    "scheme": tuple(SCHEMES),
+    "normal_weighting": (*NORMAL_WEIGHTING, "CUSTOM"),
     "averaging": ("LINEAR", "SPHERICAL"),
     "blend_source": ("ALL", "IRREGULAR", "ATTRIBUTE"),
     "blend_interpolation": ("LINEAR", "SUBDIVISION"),
-    "boundary_smooth": ("ALL", "PRESERVE_CORNERS"),
+    "boundary_smooth": BOUNDARY_SMOOTH,
     "geometry": ("SMOOTH", "FLAT"),
 }
-
-#: Valences of regular vertices (interior, boundary) for each scheme's face type.
-REGULAR_VALENCE = {"LOOP": (6, 4), "BUTTERFLY": (6, 4), "CATMULL_CLARK": (4, 3)}
 
 
 @dataclass(frozen=True)

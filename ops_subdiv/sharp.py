@@ -10,13 +10,16 @@ Shading for Catmull-Clark and Loop Subdivision Surfaces with Semi-Sharp
 Creases*, for sharp edges).  The children of sharp edges stay sharp.
 
 Both refinements number their corners the same way, so a corner of the cut
-mesh is a corner of the whole mesh at every level; :class:`SharpPlan` keeps,
+mesh is a corner of the whole mesh at every level; :class:`CutMesh` keeps,
 per level, which vertex of the whole mesh each cut vertex sits on.
 """
 
 import numpy as np
 
-from .cleanup import split_along
+from .cleanup import cut_along
+from .clock import NO_CLOCK
+from .creases import crease_sharpness
+from .schemes import refine_all
 from .topology import INDEX, Topology
 
 
@@ -39,8 +42,15 @@ def sharp_half_edges(base, vertex_origin, sharp_edges):
     return base.find_edges(sharp_edges, vertex_origin)[base.corner_edge] >= 0
 
 
-class SharpPlan:
-    """The normal field's own levels, refined on the mesh cut along sharp edges.
+def _compose(first, second):
+    """Vertex map ``second`` followed by ``first`` (either may be None = identity)."""
+    if first is None:
+        return second
+    return first[second]
+
+
+class CutMesh:
+    """The mesh cut along sharp edges, with its own levels for the normal field.
 
     Parameters
     ----------
@@ -48,28 +58,35 @@ class SharpPlan:
         The plan of the whole mesh (its levels are already built).
     cut : (C,) bool
         Sharp half-edges of ``plan.base``.
-    refine_all : callable
-        ``refine_all(topology, vertex_map) -> list of Refinement``: every
-        level of the cut mesh (``vertex_map`` takes cut base vertices to the
-        whole base mesh's, for the creases).
+    settings : Settings
+        Its ``scheme``, ``levels`` and ``boundary_smooth``: those of ``plan``.
+    clock : Clock, optional
+        Times the cut mesh's levels as ``'topology'`` and ``'stencils'``.
 
     Attributes
     ----------
+    base : Topology
+        The cut base mesh: one vertex per fan of faces between sharp edges.
     levels : list of Refinement
-        The cut mesh's levels.
+        The cut mesh's levels, with the creases of ``plan`` (looked up through
+        the whole base mesh's vertices).
     to_plain : list of (V_cut,) int
         Per level (0 = base), the whole mesh's vertex under each cut vertex.
     sharp_edges : (E,) bool
         Sharp edges of the whole mesh's finest level.
     """
 
-    def __init__(self, plan, cut, refine_all):
+    def __init__(self, plan, cut, settings, clock=NO_CLOCK):
         base = plan.base
-        cv, origin = split_along(base.n_verts, base.corner_verts, base.face_offsets, cut)
+        cv, origin = cut_along(base.n_verts, base.corner_verts, base.face_offsets, cut)
         if origin is None:
             origin = np.arange(base.n_verts, dtype=INDEX)
         self.base = Topology(origin.size, cv, base.face_offsets)
-        self.levels, self.to_plain = refine_all(self.base, origin), [origin]
+        es, vs = crease_sharpness(self.base, _compose(plan.cleaned.vertex_origin, origin),
+                                  plan.input_creases)
+        self.levels = refine_all(self.base, settings.scheme, settings.levels,
+                                 settings.boundary_smooth, es, vs, clock)
+        self.to_plain = [origin]
         for whole, level in zip(plan.levels, self.levels):
             topo = level.topology
             m = np.empty(topo.n_verts, dtype=INDEX)
@@ -85,7 +102,19 @@ class SharpPlan:
 
     @property
     def final(self):
+        """Topology of the cut mesh's finest level."""
         return self.levels[-1].topology if self.levels else self.base
 
     def topology(self, depth):
+        """Topology of the cut mesh's level ``depth``.
+
+        Parameters
+        ----------
+        depth : int
+            0 = the cut base mesh.
+
+        Returns
+        -------
+        Topology
+        """
         return self.base if depth == 0 else self.levels[depth - 1].topology

@@ -85,6 +85,7 @@ class StencilTable:
 
     @property
     def nnz(self):
+        """int: number of (row, column, weight) entries."""
         return self.rows.size
 
     def apply(self, values):
@@ -127,7 +128,6 @@ class StencilTable:
     def entry_counts(self):
         """(n_rows,) int: how many entries each row has."""
         return np.bincount(self.rows, minlength=self.n_rows)
-
 
 
 def kept(mask, *arrays):
