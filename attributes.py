@@ -196,16 +196,38 @@ class VertexGroups:
     active_index: int
 
 
-def read_vertex_groups(obj, mesh, read_weights):
-    """The object's vertex groups (None if it has none).
+def read_vertex_group_weights(mesh, n_groups):
+    """Weights of the first ``n_groups`` vertex groups for every vertex (0 where
+    a vertex is not in a group).
 
-    ``read_weights(mesh, n_groups) -> (G, V)`` reads the weights (the one
-    per-vertex loop, in mesh_io).
+    This is the one Python loop over vertices: Blender has no bulk read of
+    vertex-group weights.  It runs on the coarse input mesh only.
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+    n_groups : int
+        Number of vertex groups (of the object using the mesh).
+
+    Returns
+    -------
+    (n_groups, V) float64 array
     """
+    weights = np.zeros((n_groups, len(mesh.vertices)))
+    for vertex in mesh.vertices:
+        for element in vertex.groups:
+            if element.group < n_groups:
+                weights[element.group, vertex.index] = element.weight
+    return weights
+
+
+def read_vertex_groups(obj, mesh):
+    """The object's vertex groups with their weights on ``mesh`` (None if it has none)."""
     if obj is None or len(obj.vertex_groups) == 0:
         return None
     names = [g.name for g in obj.vertex_groups]
-    return VertexGroups(names, read_weights(mesh, len(names)), obj.vertex_groups.active_index)
+    return VertexGroups(names, read_vertex_group_weights(mesh, len(names)),
+                        obj.vertex_groups.active_index)
 
 
 def carry_vertex_groups(groups, result, vertex_rule):

@@ -21,6 +21,7 @@ import bpy
 import numpy as np
 
 from .cache import digest
+from .names import CORNER_VERT, POSITION
 
 #: Suffix of a cage datablock's name.
 CAGE_SUFFIX = " (cage)"
@@ -46,9 +47,9 @@ def read_digest(mesh):
     """:func:`mesh_digest` of a Blender mesh."""
     n_verts, n_corners = len(mesh.vertices), len(mesh.loops)
     positions = np.empty(n_verts * 3, dtype=np.float32)
-    mesh.attributes["position"].data.foreach_get("vector", positions)
+    mesh.attributes[POSITION].data.foreach_get("vector", positions)
     corner_verts = np.empty(n_corners, dtype=np.int32)
-    mesh.attributes[".corner_vert"].data.foreach_get("value", corner_verts)
+    mesh.attributes[CORNER_VERT].data.foreach_get("value", corner_verts)
     return mesh_digest(positions, corner_verts)
 
 
@@ -71,13 +72,13 @@ def edited_message(obj):
     obj : bpy.types.Object
         A mesh object with a cage.
     """
-    settings = obj.subdivision_shading
-    if settings.cage is None or not settings.result_digest:
+    props = obj.subdivision_shading
+    if props.cage is None or not props.result_digest:
         return None
-    if read_digest(obj.data) == settings.result_digest:
+    if read_digest(obj.data) == props.result_digest:
         return None
     return (f"'{obj.name}' was edited after Subdivision Shading; a new run starts from "
-            f"its cage '{settings.cage.name}' and would lose those edits. Use Restore "
+            f"its cage '{props.cage.name}' and would lose those edits. Use Restore "
             f"Cage to go back to the original, or Keep Result to make the edited mesh "
             f"the new original")
 
@@ -114,18 +115,18 @@ def remember(objects, cage, result_digest, signature=("", "")):
         Signatures of the written topology and data (``operators.reusable``).
     """
     for obj in objects:
-        settings = obj.subdivision_shading
-        if settings.cage != cage:
-            settings.cage = cage
-        settings.result_digest = result_digest
-        settings.result_topology, settings.result_data = signature
-        settings.editing_cage = False
+        props = obj.subdivision_shading
+        if props.cage != cage:
+            props.cage = cage
+        props.result_digest = result_digest
+        props.result_topology, props.result_data = signature
+        props.editing_cage = False
 
 
-def forget(settings):
-    """Clear what an object's settings know about its cage and result."""
-    settings.cage = None
-    settings.result_digest = settings.result_topology = settings.result_data = ""
+def forget(props):
+    """Clear what an object's stored properties know about its cage and result."""
+    props.cage = None
+    props.result_digest = props.result_topology = props.result_data = ""
 
 
 def _other_holders(cage, objects):

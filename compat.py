@@ -21,7 +21,7 @@ Normals
 import bpy
 import numpy as np
 
-CUSTOM_NORMAL_ATTRIBUTE = "custom_normal"
+from .names import CUSTOM_NORMAL
 
 _attribute_normals = None  # found by has_attribute_custom_normals()
 
@@ -39,7 +39,7 @@ def has_attribute_custom_normals():
         probe = bpy.data.meshes.new("subdivision_shading_probe")
         try:
             probe.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
-            probe.attributes.new(CUSTOM_NORMAL_ATTRIBUTE, 'FLOAT_VECTOR', 'POINT')
+            probe.attributes.new(CUSTOM_NORMAL, 'FLOAT_VECTOR', 'POINT')
             _attribute_normals = bool(probe.has_custom_normals)
         finally:
             bpy.data.meshes.remove(probe)
@@ -97,7 +97,7 @@ def read_surface_normals(mesh, drop_custom=False):
     -------
     (V, 3) float32 array
     """
-    attribute = mesh.attributes.get(CUSTOM_NORMAL_ATTRIBUTE)
+    attribute = mesh.attributes.get(CUSTOM_NORMAL)
     if attribute is None or attribute.domain != 'POINT' or not has_attribute_custom_normals():
         return read_vertex_normals(mesh)
     if drop_custom:
@@ -105,7 +105,7 @@ def read_surface_normals(mesh, drop_custom=False):
         return read_vertex_normals(mesh)
     plain = mesh.copy()
     try:
-        plain.attributes.remove(plain.attributes[CUSTOM_NORMAL_ATTRIBUTE])
+        plain.attributes.remove(plain.attributes[CUSTOM_NORMAL])
         return read_vertex_normals(plain)
     finally:
         bpy.data.meshes.remove(plain)
@@ -113,7 +113,7 @@ def read_surface_normals(mesh, drop_custom=False):
 
 def _remove_custom_normal_attribute(mesh):
     """Remove the ``custom_normal`` attribute if the mesh has one."""
-    attribute = mesh.attributes.get(CUSTOM_NORMAL_ATTRIBUTE)
+    attribute = mesh.attributes.get(CUSTOM_NORMAL)
     if attribute is not None:
         mesh.attributes.remove(attribute)
 
@@ -136,7 +136,7 @@ def _set_custom_normal_attribute(mesh, normals, domain='POINT'):
     if not has_attribute_custom_normals():
         return False
     _remove_custom_normal_attribute(mesh)
-    attribute = mesh.attributes.new(CUSTOM_NORMAL_ATTRIBUTE, 'FLOAT_VECTOR', domain)
+    attribute = mesh.attributes.new(CUSTOM_NORMAL, 'FLOAT_VECTOR', domain)
     attribute.data.foreach_set("vector", normals.ravel())
     return True
 

@@ -1,9 +1,9 @@
 """Reading a Blender mesh into flat arrays for the engine, and writing the result.
 
 Everything goes through ``foreach_get`` / ``foreach_set`` with contiguous
-numpy arrays of Blender's own dtypes; the only Python loop over elements is
-:func:`read_vertex_group`, because Blender has no bulk access to vertex-group
-weights.
+numpy arrays of Blender's own dtypes; the only Python loop over elements reads vertex-group weights
+(:func:`attributes.read_vertex_group_weights`), because Blender has no bulk
+access to them.
 """
 
 from dataclasses import dataclass, field
@@ -11,25 +11,19 @@ from functools import cached_property
 
 import numpy as np
 
-from . import attributes, compat, visualize
-
-POSITION = "position"
-CORNER_VERT = ".corner_vert"
-CORNER_EDGE = ".corner_edge"
-EDGE_VERTS = ".edge_verts"
-MATERIAL_INDEX = "material_index"
+from . import attributes, compat
+from .names import (BLEND_WEIGHTS_ATTRIBUTE, CORNER_EDGE, CORNER_VERT, CREASE_EDGE, CREASE_VERT,
+                    CUSTOM_NORMAL, EDGE_VERTS, MATERIAL_INDEX, POSITION, SHARP_EDGE, SHARP_FACE,
+                    VISUALIZE_ATTRIBUTES)
 
 #: Attributes this add-on reads, rewrites or clears on purpose; any other
 #: user attribute (not starting with ".") is lost and reported as such.
-#: the operator's blend-weights output (properties.BLEND_WEIGHTS_ATTRIBUTE)
-BLEND_OUTPUT = "subdivision_shading_blend"
-
 HANDLED_ATTRIBUTES = frozenset({
-    POSITION, MATERIAL_INDEX, compat.CUSTOM_NORMAL_ATTRIBUTE,
-    "sharp_face", "sharp_edge",  # read by use_sharp_edges, written anew
-    "crease_edge", "crease_vert",  # read by use_creases (they shape the result)
+    POSITION, MATERIAL_INDEX, CUSTOM_NORMAL,
+    SHARP_FACE, SHARP_EDGE,  # read by use_sharp_edges, written anew
+    CREASE_EDGE, CREASE_VERT,  # read by use_creases (they shape the result)
     # the add-on's own outputs, written anew when asked for
-    BLEND_OUTPUT, *visualize.ATTRIBUTE_NAMES,
+    BLEND_WEIGHTS_ATTRIBUTE, *VISUALIZE_ATTRIBUTES,
 })
 
 
@@ -180,10 +174,10 @@ def read_sharp_edges(mesh, face_offsets):
     if n_edges == 0:
         return None
     sharp = np.zeros(n_edges, dtype=bool)
-    edge_attr = mesh.attributes.get("sharp_edge")
+    edge_attr = mesh.attributes.get(SHARP_EDGE)
     if edge_attr is not None and edge_attr.domain == 'EDGE':
         edge_attr.data.foreach_get("value", sharp)
-    face_attr = mesh.attributes.get("sharp_face")
+    face_attr = mesh.attributes.get(SHARP_FACE)
     if face_attr is not None and face_attr.domain == 'FACE':
         flat = np.zeros(len(mesh.polygons), dtype=bool)
         face_attr.data.foreach_get("value", flat)
@@ -208,13 +202,13 @@ def read_creases(mesh):
     (pairs (S, 2) int32, edge sharpness (S,), vertex sharpness (V,) or None) or None
     """
     pairs = edge_values = vertex_values = None
-    edge_attr = mesh.attributes.get("crease_edge")
+    edge_attr = mesh.attributes.get(CREASE_EDGE)
     if edge_attr is not None and edge_attr.domain == 'EDGE' and edge_attr.data_type == 'FLOAT':
         c = _get(edge_attr.data, "value", len(mesh.edges), 1, np.float32)
         used = c > 0
         verts = _get(mesh.attributes[EDGE_VERTS].data, "value", len(mesh.edges), 2, np.int32)
         pairs, edge_values = verts.reshape(-1, 2)[used], 10.0 * c[used].astype(np.float64) ** 2
-    vert_attr = mesh.attributes.get("crease_vert")
+    vert_attr = mesh.attributes.get(CREASE_VERT)
     if vert_attr is not None and vert_attr.domain == 'POINT' and vert_attr.data_type == 'FLOAT':
         c = _get(vert_attr.data, "value", len(mesh.vertices), 1, np.float32)
         if np.any(c > 0):
@@ -351,7 +345,7 @@ def read_mesh(mesh, triangles_only, obj=None, use_sharp_edges=False, use_creases
         face_source=np.arange(len(mesh.polygons)),
         attributes=attributes.read_attributes(mesh, skip_attributes(mesh)),
         shape_keys=attributes.read_shape_keys(mesh),
-        vertex_groups=attributes.read_vertex_groups(obj, mesh, read_vertex_groups),
+        vertex_groups=attributes.read_vertex_groups(obj, mesh),
         sharp_edges=read_sharp_edges(mesh, face_offsets) if use_sharp_edges else None,
         creases=read_creases(mesh) if use_creases else None,
     )
@@ -411,40 +405,6 @@ def read_base_normals(mesh):
     return normals, bool(mesh.has_custom_normals)
 
 
-def read_vertex_groups(mesh, n_groups):
-    """Weights of every vertex group for every vertex (0 where not in a group).
-
-    This is the one Python loop over vertices: Blender has no bulk read of
-    vertex-group weights.  It runs on the coarse input mesh only.
-
-    Parameters
-    ----------
-    mesh : bpy.types.Mesh
-    n_groups : int
-        Number of vertex groups (of the object using the mesh).
-
-    Returns
-    -------
-    (n_groups, V) float64 array
-    """
-    weights = np.zeros((n_groups, len(mesh.vertices)))
-    for vertex in mesh.vertices:
-        for element in vertex.groups:
-            if element.group < n_groups:
-                weights[element.group, vertex.index] = element.weight
-    return weights
-
-
-def read_vertex_group(mesh, group_index):
-    """Weights of one vertex group for every vertex (0 where not in the group).
-
-    Returns
-    -------
-    (V, ) float64 array
-    """
-    return read_vertex_groups(mesh, group_index + 1)[group_index]
-
-
 def read_blend_weights(obj, mesh, name):
     """Blend weights from a float point attribute or a vertex group.
 
@@ -473,7 +433,7 @@ def read_blend_weights(obj, mesh, name):
         return _get(attribute.data, "value", len(mesh.vertices), 1, np.float32)
     group = obj.vertex_groups.get(name)
     if group is not None:
-        return read_vertex_group(mesh, group.index)
+        return attributes.read_vertex_group_weights(mesh, group.index + 1)[group.index]
     if attribute is not None:
         raise BlendWeightsError(
             f"'{obj.name}': blend attribute '{name}' is a {attribute.data_type} attribute "
@@ -611,15 +571,16 @@ def _write_attribute(mesh, name, data_type, domain, prop, values):
     _set(attribute.data, prop, values, dtype)
 
 
-def write_mesh(mesh, output, blend_attribute_name, final_normals=None, keep=None):
-    """Write the subdivided mesh in place (name, materials and users are kept).
+def write_mesh(mesh, output, owner, final_normals=None, keep=None):
+    """Write the subdivided mesh in place (name, materials and users are kept),
+    with the object's shape keys and vertex groups.
 
     Parameters
     ----------
     mesh : bpy.types.Mesh
     output : MeshOutput
-    blend_attribute_name : str
-        Name of the float point attribute for ``output.blend_weights``.
+    owner : bpy.types.Object
+        An object using ``mesh``: its shape keys and vertex groups are rewritten.
     final_normals : callable, optional
         ``final_normals(mesh) -> (V', 3)``: called once the geometry is
         written, for the custom normals when ``output.normals`` is None (they
@@ -628,9 +589,11 @@ def write_mesh(mesh, output, blend_attribute_name, final_normals=None, keep=None
         What the mesh already holds from an earlier write of the same
         output: ``'TOPOLOGY'``, its vertices, faces and edges (only the
         positions and the data are written); ``'DATA'``, also the positions,
-        UV maps and attributes (only the normals and blend weights are
-        written).
+        UV maps, attributes, shape keys and vertex groups (only the normals
+        and blend weights are written).
     """
+    if keep != 'DATA' and (output.shape_keys or owner.data.shape_keys is not None):
+        owner.shape_key_clear()  # recreated below at the new vertex count
     if keep is None:
         _write_topology(mesh, output)
     elif keep == 'TOPOLOGY':
@@ -642,11 +605,13 @@ def write_mesh(mesh, output, blend_attribute_name, final_normals=None, keep=None
                              output.material_index)
         _write_uv_maps(mesh, output.uv_maps)
         attributes.write_attributes(mesh, output.attributes)
+        attributes.write_shape_keys(owner, output.shape_keys)
+        attributes.write_vertex_groups(owner, output.vertex_groups)
     if output.blend_weights is not None:
-        _write_attribute(mesh, blend_attribute_name, 'FLOAT', 'POINT', "value",
+        _write_attribute(mesh, BLEND_WEIGHTS_ATTRIBUTE, 'FLOAT', 'POINT', "value",
                          output.blend_weights)
     if output.sharp_edges is not None:
-        _write_attribute(mesh, "sharp_edge", 'BOOLEAN', 'EDGE', "value", output.sharp_edges)
+        _write_attribute(mesh, SHARP_EDGE, 'BOOLEAN', 'EDGE', "value", output.sharp_edges)
         compat.set_custom_corner_normals(mesh, output.corner_normals)
     else:
         normals = output.normals if output.normals is not None else final_normals(mesh)

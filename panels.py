@@ -6,7 +6,7 @@ import bpy
 def draw_settings(layout, props):
     """Lay out the Subdivision Shading properties.
 
-    Used by the sidebar panel (an object's stored settings) and by the
+    Used by the sidebar panel (an object's stored properties) and by the
     operator's redo panel (the operator's own properties).
 
     Parameters
@@ -67,20 +67,20 @@ class VIEW3D_PT_subdivision_shading(bpy.types.Panel):
         if obj is None or obj.type != 'MESH':
             layout.label(text="Select a mesh object", icon='INFO')
             return
-        settings = obj.subdivision_shading
+        props = obj.subdivision_shading
         if context.mode == 'EDIT_MESH':
-            draw_editing(layout, settings)
+            draw_editing(layout, props)
             return
-        draw_settings(layout, settings)
+        draw_settings(layout, props)
         layout.separator()
         row = layout.row(align=True)
         row.scale_y = 1.3
         row.operator("object.subdivision_shading", text="Apply")
-        row.prop(settings, "live", toggle=True, icon='REC')
-        if settings.status:
-            icon = 'ERROR' if settings.status.startswith("Error") else 'INFO'
-            layout.label(text=settings.status, icon=icon)
-        draw_cage(layout, settings)
+        row.prop(props, "live", toggle=True, icon='REC')
+        if props.status:
+            icon = 'ERROR' if props.status.startswith("Error") else 'INFO'
+            layout.label(text=props.status, icon=icon)
+        draw_cage(layout, props)
         # Viewport visualisation (visualize.py): Solid mode, attribute colours.
         row = layout.row(align=True)
         row.label(text="Show")
@@ -89,10 +89,10 @@ class VIEW3D_PT_subdivision_shading(bpy.types.Panel):
             row.operator("view3d.subdivision_shading_show", text=text).kind = kind
 
 
-def draw_cage(layout, settings):
+def draw_cage(layout, props):
     """The object's cage: its size and the Restore, Edit and Keep buttons."""
     box = layout.box()
-    cage = settings.cage
+    cage = props.cage
     if cage is None:
         box.label(text="No cage: Apply keeps the original mesh", icon='MESH_DATA')
         return
@@ -103,9 +103,9 @@ def draw_cage(layout, settings):
     row.operator("object.subdivision_shading_keep_result", text="Keep Result", icon='CHECKMARK')
 
 
-def draw_editing(layout, settings):
+def draw_editing(layout, props):
     """Edit Mode: Finish re-applies when the cage is being edited."""
-    if not settings.editing_cage:
+    if not props.editing_cage:
         layout.label(text="Subdivision Shading runs in Object Mode", icon='INFO')
         return
     layout.label(text="Editing the cage", icon='EDITMODE_HLT')

@@ -4,12 +4,11 @@ import bpy
 from bpy.props import IntProperty
 
 #: Default largest output, in faces.  Measured peak memory while computing is
-#: about 1.3 KB per output face (benchmarks/bench_blender.py), so the default
+#: about 1.3 KB per output face (messages.BYTES_PER_FACE, measured with
+#: benchmarks/bench_blender.py), so the default
 #: stays near 10 GB: safe on a typical 32 GB workstation.
 DEFAULT_MAX_FACES = 8_000_000
 
-#: Measured peak bytes per output face (numpy arrays while computing).
-BYTES_PER_FACE = 1300
 
 
 class SubdivisionShadingPreferences(bpy.types.AddonPreferences):

@@ -2,12 +2,11 @@
 
 :class:`SettingsMixin` holds the annotated properties.  The operator
 ``OBJECT_OT_subdivision_shading`` and the property group
-:class:`SubdivisionShadingSettings` (stored at ``Object.subdivision_shading``)
+:class:`SubdivisionShadingProperties` (stored at ``Object.subdivision_shading``)
 both inherit from it, so the two always have the same names and defaults.
+The enum items and attribute names come from :mod:`names`; with Live on, a
+changed setting re-applies the object through :func:`run.live_update`.
 """
-
-import contextlib
-import dataclasses
 
 import bpy
 from bpy.props import (
@@ -19,82 +18,14 @@ from bpy.props import (
     StringProperty,
 )
 
-from .ops_subdiv import Settings
-from .visualize import VISUALIZE_ITEMS
-
-#: Name of the float point attribute written when ``store_blend_weights`` is on.
-BLEND_WEIGHTS_ATTRIBUTE = "subdivision_shading_blend"
+from . import run
+from .names import BLEND_WEIGHTS_ATTRIBUTE, VISUALIZE_ITEMS, enum_items
 
 # Operator properties are not remembered between calls, so a script that
 # calls the operator with EXEC gets the defaults for what it leaves out
 # (the UI path copies the object's stored settings in ``invoke``).  On the
 # property group the option changes nothing: the values are saved in files.
 _OPTIONS = {'SKIP_SAVE'}
-
-SCHEME_ITEMS = (
-    ('LOOP', "Loop",
-     "Loop subdivision: approximating, for triangles "
-     "(other faces are triangulated first)"),
-    ('BUTTERFLY', "Butterfly",
-     "Modified Butterfly subdivision: interpolating, for triangles "
-     "(other faces are triangulated first)"),
-    ('CATMULL_CLARK', "Catmull-Clark",
-     "Catmull-Clark subdivision: any polygons in, quads out"),
-)
-
-NORMAL_WEIGHTING_ITEMS = (
-    ('ANGLE', "Angle",
-     "Weight each face normal by the face's corner angle at the vertex"),
-    ('AREA', "Area", "Weight each face normal by the face's area"),
-    ('UNIFORM', "Uniform", "Give every face around the vertex the same weight"),
-    ('CUSTOM', "Custom",
-     "Use the mesh's existing custom (corner) normals, averaged per vertex; "
-     "only with Normal Level 0"),
-)
-
-AVERAGING_ITEMS = (
-    ('LINEAR', "Linear",
-     "Normalize the weighted sum of the normals"),
-    ('SPHERICAL', "Spherical",
-     "Buss-Fillmore spherical average of the normals (paper section 3), "
-     "found iteratively"),
-)
-
-BLEND_SOURCE_ITEMS = (
-    ('ALL', "All", "Use the subdivided normals everywhere"),
-    ('IRREGULAR', "Irregular",
-     "Use the subdivided normals only around irregular (extraordinary) "
-     "vertices, the surface normals elsewhere"),
-    ('ATTRIBUTE', "Attribute",
-     "Per-vertex blend weights from a float point attribute or a vertex group"),
-)
-
-BLEND_INTERPOLATION_ITEMS = (
-    ('LINEAR', "Linear",
-     "Interpolate the blend weights linearly over the coarse faces"),
-    ('SUBDIVISION', "Subdivision",
-     "Subdivide the blend weights with the same masks as the positions"),
-)
-
-BOUNDARY_SMOOTH_ITEMS = (
-    ('ALL', "All", "Smooth boundaries, including corners"),
-    ('PRESERVE_CORNERS', "Keep Corners",
-     "Smooth boundaries, but corners are kept sharp"),
-)
-
-UV_SMOOTH_ITEMS = (
-    ('PRESERVE_BOUNDARIES', "Keep Boundaries",
-     "UVs are smoothed like the surface inside each UV island, boundaries and seams stay "
-     "straight (Blender's default; Catmull-Clark and Loop)"),
-    ('NONE', "None", "UVs are interpolated linearly inside each coarse face"),
-)
-
-GEOMETRY_ITEMS = (
-    ('SMOOTH', "Smooth", "Subdivide the positions with the scheme"),
-    ('FLAT', "Flat",
-     "Keep the positions on the coarse faces (linear interpolation) and "
-     "subdivide only the normals (paper Fig. 8)"),
-)
 
 
 def blend_attribute_candidates(obj):
@@ -127,32 +58,12 @@ def _search_blend_attribute(_props, context, _edit_text):
     return blend_attribute_candidates(getattr(context, "object", None))
 
 
-# --- Live: a changed setting re-applies at once ---------------------------------
-
-_live_suspended = 0
-
-
-@contextlib.contextmanager
-def suspend_live():
-    """Within this block, setting properties does not re-apply (Live).
-
-    Used when the add-on itself writes settings (after a run, or a status).
-    """
-    global _live_suspended
-    _live_suspended += 1
-    try:
-        yield
-    finally:
-        _live_suspended -= 1
-
-
 def _setting_changed(props, context):
     """Update callback of every setting: with Live on, re-apply the object."""
-    if _live_suspended or not isinstance(props, SubdivisionShadingSettings):
+    if run.live_suspended() or not isinstance(props, SubdivisionShadingProperties):
         return
     if props.live:
-        from . import operators  # noqa: PLC0415 (operators imports this module)
-        operators.live_update(props.id_data, context)
+        run.live_update(props.id_data, context)
 
 
 class SettingsMixin:
@@ -161,7 +72,7 @@ class SettingsMixin:
     scheme: EnumProperty(
         name="Scheme",
         description="Subdivision scheme for positions and normals",
-        items=SCHEME_ITEMS,
+        items=enum_items("scheme"),
         default='CATMULL_CLARK',
         options=_OPTIONS,
         update=_setting_changed,
@@ -187,7 +98,7 @@ class SettingsMixin:
     normal_weighting: EnumProperty(
         name="Normal Weighting",
         description="How face normals are weighted into the base vertex normals",
-        items=NORMAL_WEIGHTING_ITEMS,
+        items=enum_items("normal_weighting"),
         default='ANGLE',
         options=_OPTIONS,
         update=_setting_changed,
@@ -195,7 +106,7 @@ class SettingsMixin:
     averaging: EnumProperty(
         name="Averaging",
         description="How the subdivision masks average normals",
-        items=AVERAGING_ITEMS,
+        items=enum_items("averaging"),
         default='LINEAR',
         options=_OPTIONS,
         update=_setting_changed,
@@ -220,7 +131,7 @@ class SettingsMixin:
             "Where the subdivided normals are blended with the normals of the "
             "subdivided surface"
         ),
-        items=BLEND_SOURCE_ITEMS,
+        items=enum_items("blend_source"),
         default='ALL',
         options=_OPTIONS,
         update=_setting_changed,
@@ -237,7 +148,7 @@ class SettingsMixin:
     blend_interpolation: EnumProperty(
         name="Blend Interpolation",
         description="How the blend weights are carried to the subdivided vertices",
-        items=BLEND_INTERPOLATION_ITEMS,
+        items=enum_items("blend_interpolation"),
         default='LINEAR',
         options=_OPTIONS,
         update=_setting_changed,
@@ -255,7 +166,7 @@ class SettingsMixin:
     boundary_smooth: EnumProperty(
         name="Boundary Smooth",
         description="Controls how open boundaries are smoothed (Catmull-Clark only)",
-        items=BOUNDARY_SMOOTH_ITEMS,
+        items=enum_items("boundary_smooth"),
         default='ALL',
         options=_OPTIONS,
         update=_setting_changed,
@@ -263,7 +174,7 @@ class SettingsMixin:
     uv_smooth: EnumProperty(
         name="UV Smooth",
         description="How UV maps follow the subdivision (the modifier's setting of that name)",
-        items=UV_SMOOTH_ITEMS,
+        items=enum_items("uv_smooth"),
         default='PRESERVE_BOUNDARIES',
         options=_OPTIONS,
         update=_setting_changed,
@@ -291,7 +202,7 @@ class SettingsMixin:
     geometry: EnumProperty(
         name="Geometry",
         description="Subdivide the positions, or keep them on the coarse faces",
-        items=GEOMETRY_ITEMS,
+        items=enum_items("geometry"),
         default='SMOOTH',
         options=_OPTIONS,
         update=_setting_changed,
@@ -320,7 +231,7 @@ class SettingsMixin:
     )
 
 
-class SubdivisionShadingSettings(SettingsMixin, bpy.types.PropertyGroup):
+class SubdivisionShadingProperties(SettingsMixin, bpy.types.PropertyGroup):
     """Subdivision Shading settings stored on an object (last used or to use),
     and its cage (see cage.py)."""
 
@@ -367,59 +278,15 @@ class SubdivisionShadingSettings(SettingsMixin, bpy.types.PropertyGroup):
     )
 
 
-def setting_names():
-    """Names of all Subdivision Shading properties, in declaration order.
-
-    Returns
-    -------
-    tuple of str
-    """
-    return tuple(SettingsMixin.__annotations__)
-
-
-def settings_from(props):
-    """Build the engine settings from the properties.
-
-    Parameters
-    ----------
-    props : SettingsMixin
-        The operator or an object's ``subdivision_shading``.
-
-    Returns
-    -------
-    ops_subdiv.Settings
-
-    Raises
-    ------
-    ops_subdiv.SubdivisionError
-        When the combination is invalid (e.g. Normal Level above Levels).
-    """
-    values = {field.name: getattr(props, field.name)
-              for field in dataclasses.fields(Settings)}
-    return Settings(**values)
-
-
-def copy_settings(src, dst):
-    """Copy every Subdivision Shading property from one holder to another.
-
-    Parameters
-    ----------
-    src, dst : SettingsMixin
-        Operator or property group.
-    """
-    for name in setting_names():
-        setattr(dst, name, getattr(src, name))
-
-
 _register_classes, _unregister_classes = bpy.utils.register_classes_factory(
-    (SubdivisionShadingSettings,))
+    (SubdivisionShadingProperties,))
 
 
 def register():
     """Register the property group and attach it to every object."""
     _register_classes()
     bpy.types.Object.subdivision_shading = PointerProperty(
-        type=SubdivisionShadingSettings,
+        type=SubdivisionShadingProperties,
         name="Subdivision Shading",
         description="Subdivision Shading settings of this object",
     )

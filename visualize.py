@@ -13,33 +13,16 @@ Shading > Color > Attribute) what subdivision shading does:
 
 The operator writes one of them after a run when its ``visualize`` setting
 asks for it; :class:`VIEW3D_OT_subdivision_shading_show` (the panel's Show
-buttons) switches a 3D View to Solid with attribute colours and makes the
-attribute active, computing the normal angle on the spot.
+buttons, in operators.py) switches a 3D View to Solid with attribute colours
+and makes the attribute active, computing the normal angle on the spot.
 
 The colour map is pure numpy (:func:`colormap`, :func:`srgb_to_linear`).
 """
 
 import numpy as np
 
-import bpy
-from bpy.props import EnumProperty
-
 from . import compat
-
-BLEND_WEIGHTS_COLORS = "ss_blend_weights"
-NORMAL_ANGLE_COLORS = "ss_normal_angle"
-#: The colour attributes this module writes.
-ATTRIBUTE_NAMES = (BLEND_WEIGHTS_COLORS, NORMAL_ANGLE_COLORS)
-
-VISUALIZE_ITEMS = (
-    ('NONE', "None", "Write no visualisation"),
-    ('BLEND_WEIGHTS', "Blend Weights",
-     f"Write the blend weights as the colour attribute \"{BLEND_WEIGHTS_COLORS}\": "
-     f"blue = surface normals (0), red = subdivided normals (1)"),
-    ('NORMAL_ANGLE', "Normal Angle",
-     f"Write the angle between the surface normals and the shading normals as the "
-     f"colour attribute \"{NORMAL_ANGLE_COLORS}\": blue = 0, red = the largest angle"),
-)
+from .names import BLEND_WEIGHTS_ATTRIBUTE, BLEND_WEIGHTS_COLORS, CORNER_VERT, NORMAL_ANGLE_COLORS
 
 #: Colour map control points (display sRGB), evenly spaced from 0 to 1:
 #: blue, azure, green, amber, red.
@@ -125,7 +108,7 @@ def vertex_shading_normals(mesh, fallback=None):
     """
     n_verts, n_corners = len(mesh.vertices), len(mesh.loops)
     corner_verts = np.empty(n_corners, dtype=np.int32)
-    mesh.attributes[".corner_vert"].data.foreach_get("value", corner_verts)
+    mesh.attributes[CORNER_VERT].data.foreach_get("value", corner_verts)
     corner_normals = compat.read_corner_normals(mesh)
     sums = np.stack([np.bincount(corner_verts, weights=corner_normals[:, axis],
                                  minlength=n_verts) for axis in range(3)], axis=1)
@@ -237,68 +220,21 @@ def show_attribute_colors(shading):
     shading.color_type = 'VERTEX'
 
 
-# --- the Show operator ------------------------------------------------------------
+def show_blend_weights(mesh):
+    """Make the blend-weight colours the active colour attribute, from a stored
+    ``subdivision_shading_blend`` if the colours were not written by the run.
 
-class VIEW3D_OT_subdivision_shading_show(bpy.types.Operator):
-    """Show a Subdivision Shading visualisation in this 3D View (Solid, attribute colours)"""
-
-    bl_idname = "view3d.subdivision_shading_show"
-    bl_label = "Show Subdivision Shading Visualisation"
-    bl_options = {'REGISTER', 'UNDO'}
-
-    kind: EnumProperty(
-        name="Show",
-        description="What to show",
-        items=(
-            ('BLEND_WEIGHTS', "Blend Weights",
-             "Blend weights, blue = surface normals, red = subdivided normals"),
-            ('NORMAL_ANGLE', "Normal Angle",
-             "Angle between surface and shading normals, blue = 0, red = largest"),
-            ('NONE', "Material", "Back to material colours"),
-        ),
-        default='NORMAL_ANGLE',
-        options={'SKIP_SAVE'},
-    )
-
-    @classmethod
-    def poll(cls, context):
-        """A 3D View and an active mesh object."""
-        if getattr(context.space_data, "type", None) != 'VIEW_3D':
-            cls.poll_message_set("Needs a 3D View")
-            return False
-        obj = context.active_object
-        if obj is None or obj.type != 'MESH':
-            cls.poll_message_set("Needs an active mesh object")
-            return False
+    Returns
+    -------
+    bool
+        False when the mesh has neither.
+    """
+    attribute = mesh.color_attributes.get(BLEND_WEIGHTS_COLORS)
+    if attribute is not None:
+        mesh.color_attributes.active_color = attribute
         return True
-
-    def execute(self, context):
-        """Make the attribute (if needed) and switch the viewport's colours."""
-        shading = context.space_data.shading
-        if self.kind == 'NONE':
-            shading.color_type = 'MATERIAL'
-            return {'FINISHED'}
-        obj = context.active_object
-        mesh = obj.data
-        if mesh.is_editmode:
-            self.report({'ERROR'}, f"'{obj.name}' is in Edit Mode; switch to Object Mode")
-            return {'CANCELLED'}
-        if self.kind == 'NORMAL_ANGLE':
-            largest = write_normal_angle(mesh)
-            self.report({'INFO'}, f"Normal angle on '{obj.name}': blue = 0°, red = "
-                                  f"{np.degrees(largest):.2f}°")
-        else:
-            attribute = mesh.color_attributes.get(BLEND_WEIGHTS_COLORS)
-            if attribute is not None:
-                mesh.color_attributes.active_color = attribute
-            else:
-                from .properties import BLEND_WEIGHTS_ATTRIBUTE
-                weights = read_float_attribute(mesh, BLEND_WEIGHTS_ATTRIBUTE)
-                if weights is None:
-                    self.report({'ERROR'}, (
-                        f"'{obj.name}' has no blend weights: apply Subdivision Shading "
-                        f"with Visualize 'Blend Weights' or Store Blend Weights first"))
-                    return {'CANCELLED'}
-                write_blend_weights(mesh, weights)
-        show_attribute_colors(shading)
-        return {'FINISHED'}
+    weights = read_float_attribute(mesh, BLEND_WEIGHTS_ATTRIBUTE)
+    if weights is None:
+        return False
+    write_blend_weights(mesh, weights)
+    return True

@@ -120,7 +120,7 @@ def run_ours(addon, base, scheme, levels, blend_factor=1.0, clear=True, moved=No
         obj.data.attributes["position"].data.foreach_set("vector", moved)
         obj.data.update()
     if clear:
-        addon.operators.RESULTS.clear()
+        addon.run.RESULTS.clear()
     t = timed(lambda: bpy.ops.object.subdivision_shading(
         scheme=scheme, levels=levels, blend_factor=blend_factor))
     faces = len(obj.data.polygons)
@@ -135,7 +135,7 @@ def run_live(addon, base, scheme, levels, moved=None, again=False):
     default blend did not need; later ones reuse them); with ``again`` and
     ``moved``, the median of three more frames of a moving cage."""
     obj = new_object(base, "live")
-    addon.operators.RESULTS.clear()
+    addon.run.RESULTS.clear()
     bpy.ops.object.subdivision_shading(scheme=scheme, levels=levels)
     blend_factor = 1.0
     if moved is not None:
@@ -180,8 +180,8 @@ def run_blender(base, levels, mode):
 
 
 def one_run(addon, base, scheme, levels, timings):
-    """The operator's steps one by one (as in operators.py), timing each."""
-    from subdivision_shading import mesh_io, operators
+    """The operator's steps one by one (as in run.py), timing each."""
+    from subdivision_shading import mesh_io, run
     from subdivision_shading.ops_subdiv import Settings, subdivide
     obj = new_object(base, "phases")
     t0 = time.perf_counter()
@@ -194,8 +194,8 @@ def one_run(addon, base, scheme, levels, timings):
     output = mesh_io.build_output(mesh_input, result, False, "PRESERVE_BOUNDARIES")  # as the operator
     t3 = time.perf_counter()
     finished = []
-    mesh_io.write_mesh(obj.data, output, "unused", lambda mesh: finished.append(
-        operators.finish_with_blender_normals(mesh, result)) or finished[0].normals)
+    mesh_io.write_mesh(obj.data, output, obj, lambda mesh: finished.append(
+        run.finish_with_blender_normals(mesh, result)) or finished[0].normals)
     t4 = time.perf_counter()
     out_bytes = (sum(a.nbytes for a in (output.positions, output.corner_verts, output.loop_starts,
                                         output.edges, output.corner_edges))

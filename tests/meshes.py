@@ -4,7 +4,7 @@ import os
 
 import numpy as np
 
-import objfile  # tools/objfile.py (tests/conftest.py puts tools/ on the path)
+import objfile  # tools/objfile.py (tests/conftest.py puts tools/ on the path; bpy-free)
 
 DATA = os.path.join(os.path.dirname(__file__), "data")
 
@@ -74,16 +74,23 @@ def triangle_grid(nx, ny):
 
 
 def match_vertices(a, b, tolerance=1e-9):
-    """Index array ``order`` with ``b[order] ~= a`` (nearest neighbours; the
-    mesh's vertices must be distinct).  Uses Blender's mathutils KD-tree."""
-    from mathutils.kdtree import KDTree
-
-    tree = KDTree(b.shape[0])
-    for i, co in enumerate(b):
-        tree.insert(co, i)
-    tree.balance()
-    found = [tree.find(co) for co in a]
-    order = np.array([f[1] for f in found])
-    assert max(f[2] for f in found) <= tolerance * max(1.0, np.abs(b).max())
+    """Index array ``order`` with ``b[order] ~= a`` (the mesh's vertices must be
+    distinct): every point of ``a`` has a point of ``b`` within ``tolerance``
+    (relative to the size of ``b``).  Numpy only: candidates are found along a
+    projection (a match within the tolerance is within it there too)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    limit = tolerance * max(1.0, np.abs(b).max())
+    direction = np.array([0.5773, 0.5774, 0.5773])
+    sort = np.argsort(b @ direction)
+    projected = (b @ direction)[sort]
+    lo = np.searchsorted(projected, a @ direction - limit, side="left")
+    hi = np.searchsorted(projected, a @ direction + limit, side="right")
+    assert np.all(hi > lo), "a point has no match within the tolerance"
+    order = np.empty(len(a), dtype=np.int64)
+    for i in range(len(a)):  # candidate windows hold one point or a few
+        candidates = sort[lo[i]:hi[i]]
+        distances = np.linalg.norm(b[candidates] - a[i], axis=1)
+        order[i] = candidates[distances.argmin()]
+        assert distances.min() <= limit
     assert np.unique(order).size == order.size
     return order

@@ -2,10 +2,11 @@
 # Make (or reuse) a virtual environment for one Blender version, with the
 # Python that its bpy module needs and the pinned packages of its requirements.
 #
-#   bash tools/setup_env.sh [5.3|4.2]   (default 5.3; prints the venv's python last)
+#   bash tools/setup_env.sh [5.3|4.2|engine]   (default 5.3; prints the venv's python last)
 #
-#   5.3  .venv     Python 3.13  requirements-test.txt      (newest supported)
-#   4.2  .venv-42  Python 3.11  requirements-test-4.2.txt  (oldest supported, LTS)
+#   5.3     .venv         Python 3.13  requirements-test.txt      (newest supported)
+#   4.2     .venv-42      Python 3.11  requirements-test-4.2.txt  (oldest supported, LTS)
+#   engine  .venv-engine  Python 3.13  requirements-engine.txt    (no bpy: tests/engine)
 #
 # PYTHON=/path/to/python overrides the interpreter used to create the venv.
 set -euo pipefail
@@ -14,7 +15,8 @@ BLENDER=${1:-5.3}
 case "$BLENDER" in
     5.3) VENV=${VENV:-.venv}; REQ=requirements-test.txt; PYVER=3.13 ;;
     4.2) VENV=${VENV:-.venv-42}; REQ=requirements-test-4.2.txt; PYVER=3.11 ;;
-    *) echo "setup_env: unknown Blender version '$BLENDER' (use 5.3 or 4.2)" >&2; exit 2 ;;
+    engine) VENV=${VENV:-.venv-engine}; REQ=requirements-engine.txt; PYVER=3.13 ;;
+    *) echo "setup_env: unknown Blender version '$BLENDER' (use 5.3, 4.2 or engine)" >&2; exit 2 ;;
 esac
 
 find_python() {

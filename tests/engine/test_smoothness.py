@@ -11,7 +11,7 @@ import os
 import numpy as np
 import pytest
 
-_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
                      "docs", "smoothness.py")
 _spec = importlib.util.spec_from_file_location("docs_smoothness", _PATH)
 smoothness = importlib.util.module_from_spec(_spec)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from meshes import triangle_grid
-from subdivision_shading.ops_subdiv import subdivide
+from ops_subdiv import subdivide
 
 # a 4 x 4 triangle grid (vertex (i, j) is j * 5 + i) with the middle row j = 2 creased
 CREASE_ROW = [(2 * 5 + i, 2 * 5 + i + 1) for i in range(4)]

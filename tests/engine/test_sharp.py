@@ -3,7 +3,7 @@
 import numpy as np
 
 from meshes import cube, read_obj
-from subdivision_shading.ops_subdiv import subdivide
+from ops_subdiv import subdivide
 
 CUBE_EDGES = [(0, 1), (1, 3), (3, 2), (2, 0), (4, 5), (5, 7), (7, 6), (6, 4),
               (0, 4), (1, 5), (2, 6), (3, 7)]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from meshes import cube, flat, icosahedron, quad_grid, read_obj, tetrahedron, triangle_grid
-from subdivision_shading.ops_subdiv import SubdivisionError, subdivide
+from ops_subdiv import SubdivisionError, subdivide
 
 
 @pytest.mark.parametrize("scheme", ["LOOP", "BUTTERFLY"])

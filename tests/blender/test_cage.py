@@ -276,22 +276,22 @@ def test_live_success_clears_the_error_status(addon):
     assert settings.status.startswith("Subdivision Shading:")
 
 
-# --- re-runs rewrite only what changed (operators.reusable) ---------------------------
+# --- re-runs rewrite only what changed (run.reusable) ---------------------------
 
 def reuse_in_run(**props):
-    """Run the operator; return what each write kept of the mesh (operators.reusable)."""
-    from subdivision_shading import operators
+    """Run the operator; return what each write kept of the mesh (run.reusable)."""
+    from subdivision_shading import run as run_module
     kept = []
-    original = operators.write_job
+    original = run_module.write_job
 
     def recording(job, *args):
-        kept.append(operators.reusable(job))
+        kept.append(run_module.reusable(job))
         return original(job, *args)
-    operators.write_job = recording
+    run_module.write_job = recording
     try:
         run(**props)
     finally:
-        operators.write_job = original
+        run_module.write_job = original
     return kept
 
 
@@ -339,7 +339,7 @@ def test_a_deformed_cage_blends_with_the_new_geometry_s_normals(addon):
     run(levels=2, blend_factor=0.5)
     obj.subdivision_shading.cage.vertices[0].co.x += 0.3
     run(levels=2, blend_factor=0.5)  # its mesh still has the first run's custom normals
-    addon.operators.RESULTS.clear()  # the fresh run below computes everything anew
+    addon.run.RESULTS.clear()  # the fresh run below computes everything anew
     fresh = add_cube("Fresh")
     fresh.data.vertices[0].co.x += 0.3
     run(levels=2, blend_factor=0.5)
@@ -350,7 +350,7 @@ def test_live_blend_after_the_default_blend_matches_a_fresh_run(addon):
     obj = add_cube()
     obj.subdivision_shading.live = True  # the default blend: no surface normals computed
     obj.subdivision_shading.blend_factor = 0.3
-    addon.operators.RESULTS.clear()
+    addon.run.RESULTS.clear()
     fresh = add_cube("Fresh")
     run(levels=obj.subdivision_shading.levels, blend_factor=0.3)
     assert_normals_close(corner_normals(obj.data), corner_normals(fresh.data))
@@ -427,10 +427,10 @@ def test_restore_leaves_another_mesh_the_object_was_given_to_its_other_users(add
 # --- progress ---------------------------------------------------------------------------
 
 def test_a_run_over_two_objects_reports_progress_to_the_end(addon, monkeypatch):
-    from subdivision_shading import operators
+    from subdivision_shading import run as run_module
     steps = []
 
-    class Recording(operators.Progress):
+    class Recording(run_module.Progress):
         def begin(self, total):
             steps.append(("begin", total))
             super().begin(total)
@@ -442,21 +442,21 @@ def test_a_run_over_two_objects_reports_progress_to_the_end(addon, monkeypatch):
         def __exit__(self, *exc):
             steps.append("end")
             return super().__exit__(*exc)
-    monkeypatch.setattr(operators, "Progress", Recording)
+    monkeypatch.setattr(run_module, "Progress", Recording)
     select_only(add_cube("A"), add_cube("B"))
     run(levels=1)
     assert steps == [("begin", 4), 1, 2, 3, 4, "end"]
 
 
 def test_progress_counts_meshes_not_selected_objects(addon, monkeypatch):
-    from subdivision_shading import operators
+    from subdivision_shading import run as run_module
     totals = []
 
-    class Recording(operators.Progress):
+    class Recording(run_module.Progress):
         def begin(self, total):
             totals.append(total)
             super().begin(total)
-    monkeypatch.setattr(operators, "Progress", Recording)
+    monkeypatch.setattr(run_module, "Progress", Recording)
     first, second = two_cubes_sharing_a_mesh()
     bpy.ops.object.camera_add()
     select_only(first, second, bpy.context.object)
@@ -467,7 +467,7 @@ def test_progress_counts_meshes_not_selected_objects(addon, monkeypatch):
 def test_progress_without_a_window_manager_does_nothing(addon):
     import types
 
-    from subdivision_shading.operators import Progress
+    from subdivision_shading.run import Progress
     with Progress(types.SimpleNamespace()) as progress:
         progress.begin(3)
         progress.update(1)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from meshes import flat, quad_grid, read_obj, triangle_grid
-from subdivision_shading.ops_subdiv import SubdivisionError, subdivide
+from ops_subdiv import SubdivisionError, subdivide
 
 SCHEMES = ["LOOP", "BUTTERFLY", "CATMULL_CLARK"]
 
@@ -109,7 +109,7 @@ def test_duplicate_faces_are_dropped_with_a_warning():
 
 @pytest.mark.parametrize("m, n", [(3, 50), (4, 30), (5, 2**31 + 7)])
 def test_repeated_rows_are_those_numpy_unique_does_not_keep(m, n):
-    from subdivision_shading.ops_subdiv.cleanup import _repeated_rows
+    from ops_subdiv.cleanup import _repeated_rows
     rng = np.random.default_rng(m)
     rows = np.sort(rng.integers(0, n, (400, m)), axis=1)
     rows[rng.integers(0, 400, 60)] = rows[rng.integers(0, 400, 60)]  # plenty of repeats

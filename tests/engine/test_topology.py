@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from meshes import quad_grid, read_obj, triangle_grid
-from subdivision_shading.ops_subdiv import loop
-from subdivision_shading.ops_subdiv import catmull_clark
-from subdivision_shading.ops_subdiv.topology import Topology
+from ops_subdiv import loop
+from ops_subdiv import catmull_clark
+from ops_subdiv.topology import Topology
 
 CASES = [(loop.refine, "hand_lowres.obj"), (loop.refine, None),
          (catmull_clark.refine, "mixedFaring.obj"), (catmull_clark.refine, "spot_control_mesh.obj")]
@@ -64,7 +64,7 @@ def test_direct_corner_formulas_equal_the_corner_table(refine, name):
 def test_uvs_without_seams_on_a_closed_mesh_follow_the_vertex_stencils(scheme, mesh):
     # one island, no boundary: 'PRESERVE_BOUNDARIES' smooths like the positions
     import meshes
-    from subdivision_shading.ops_subdiv import subdivide
+    from ops_subdiv import subdivide
     p, cv, fo = getattr(meshes, mesh)()
     per_vertex = np.random.default_rng(5).random((p.shape[0], 2))
     r = subdivide(p, cv, fo, scheme=scheme, levels=2)
@@ -75,7 +75,7 @@ def test_uvs_without_seams_on_a_closed_mesh_follow_the_vertex_stencils(scheme, m
 
 def test_loop_uv_seams_stay_linear():
     import meshes
-    from subdivision_shading.ops_subdiv import subdivide
+    from ops_subdiv import subdivide
     p, cv, fo = meshes.triangle_grid(3, 3)
     uv = np.random.default_rng(6).random((cv.size, 2))  # every corner its own value: all seams
     r = subdivide(p, cv, fo, scheme="LOOP", levels=2)
@@ -84,7 +84,7 @@ def test_loop_uv_seams_stay_linear():
 
 
 def test_face_corner_pairs_of_a_quad_mesh_match_the_general_rule():
-    from subdivision_shading.ops_subdiv import refinement
+    from ops_subdiv import refinement
     positions, corner_verts, face_offsets = quad_grid(3, 2)
     topo = Topology(len(positions), corner_verts, face_offsets)
     mixed = Topology(len(positions) + 1, np.concatenate([corner_verts, [1, 0, len(positions)]]),
@@ -102,7 +102,7 @@ def test_face_corner_pairs_of_a_quad_mesh_match_the_general_rule():
     ("hexaSphere.obj", False), ("mixedFaring.obj", False), ("hand_lowres.obj", False),
     ("grid_holes.obj", True), ("nonmanifold_vertex.obj", True), ("nonmanifold_edge.obj", True)])
 def test_the_clean_up_s_edge_grouping_gives_the_same_topology_as_sorting_anew(name, copies):
-    from subdivision_shading.ops_subdiv.cleanup import clean
+    from ops_subdiv.cleanup import clean
     p, cv, fo = read_obj(name)
     c = clean(len(p), cv, fo)
     assert (c.vertex_origin is not None) == copies

@@ -23,10 +23,11 @@ import numpy as np
 import pytest
 
 from objfile import read_obj
+from subdivision_shading import cli_options
 
 pytestmark = pytest.mark.usefixtures("clean_scene")
 
-DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
+DATA = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data")
 
 #: A closed cube of 6 quads, outward winding.
 CUBE_OBJ = """\
@@ -209,7 +210,7 @@ def run_in_child(body):
     import textwrap
     here = os.path.dirname(os.path.abspath(__file__))
     paths = [os.path.dirname(os.path.dirname(os.path.abspath(subdivision_shading.__file__))),
-             here, os.path.join(os.path.dirname(here), "tools")]
+             here, os.path.dirname(here), os.path.join(os.path.dirname(os.path.dirname(here)), "tools")]
     code = CHILD.format(paths=paths, body=textwrap.indent(textwrap.dedent(body), "    "))
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             timeout=600)
@@ -258,10 +259,10 @@ def test_help_exits_0(cli, capsys):
 
 
 def test_help_lists_every_setting(cli, capsys):
-    from subdivision_shading.properties import setting_names
+    from subdivision_shading.names import SETTING_NAMES
     cli.execute(["--help"])
     text = capsys.readouterr().out
-    for name in setting_names():
+    for name in SETTING_NAMES:
         assert "--" + name.replace("_", "-") in text, name
 
 
@@ -332,11 +333,11 @@ def test_output_and_save_together_are_refused(cli, capsys):
 # --- command line: parsing into operator options (no files) -----------------------------
 
 def test_omitted_settings_are_not_passed(cli, specs):
-    assert cli.parse_command_line(["-o", "out.obj", "in.obj"], specs).options == {}
+    assert cli_options.parse_command_line(["-o", "out.obj", "in.obj"], specs).options == {}
 
 
 def test_settings_are_parsed_to_operator_values(cli, specs):
-    request = cli.parse_command_line(
+    request = cli_options.parse_command_line(
         ["--scheme", "LOOP", "--levels", "2", "--normal-level", "1", "--blend-factor", "-0.5",
          "--no-use-creases", "--blend-attribute", "weights", "in.obj"], specs)
     assert request.options == {"scheme": 'LOOP', "levels": 2, "normal_level": 1,
@@ -345,23 +346,23 @@ def test_settings_are_parsed_to_operator_values(cli, specs):
 
 
 def test_negative_number_with_exponent_is_parsed_with_equals(cli, specs):
-    request = cli.parse_command_line(["--blend-factor=-1e-1"], specs)
+    request = cli_options.parse_command_line(["--blend-factor=-1e-1"], specs)
     assert request.options == {"blend_factor": -0.1}
 
 
 def test_bool_settings_have_a_no_form(cli, specs):
-    request = cli.parse_command_line(["--store-blend-weights", "--no-use-sharp-edges"], specs)
+    request = cli_options.parse_command_line(["--store-blend-weights", "--no-use-sharp-edges"], specs)
     assert request.options == {"store_blend_weights": True, "use_sharp_edges": False}
 
 
 def test_options_may_follow_the_inputs(cli, specs):
-    request = cli.parse_command_line(["a.obj", "--levels", "1", "b.obj", "-o", "out"], specs)
+    request = cli_options.parse_command_line(["a.obj", "--levels", "1", "b.obj", "-o", "out"], specs)
     assert request.inputs == ["a.obj", "b.obj"]
     assert request.options == {"levels": 1} and request.output == "out"
 
 
 def test_objects_take_commas_and_spaces(cli, specs):
-    request = cli.parse_command_line(["in.blend", "--objects", "A,B", "C"], specs)
+    request = cli_options.parse_command_line(["in.blend", "--objects", "A,B", "C"], specs)
     assert request.objects == ["A", "B", "C"]
 
 
@@ -386,7 +387,7 @@ def test_options_match_the_settings_annotations(cli, specs):
 
 
 def test_float_range_ends_are_accepted_despite_float32_storage(cli, specs):
-    request = cli.parse_command_line(["--spherical-tolerance", "0.01"], specs)
+    request = cli_options.parse_command_line(["--spherical-tolerance", "0.01"], specs)
     assert request.options == {"spherical_tolerance": 0.01}
 
 
@@ -415,99 +416,99 @@ def test_properties_only_the_operator_has_become_options(cli):
                   FakeProp("quality", 'ENUM', 'LOW', enum_items=[FakeItem('LOW'), FakeItem('HIGH')],
                            is_enum_flag=False),
                   FakeProp("count", 'INT', 3, hard_min=0, hard_max=10))
-    specs = cli.specs_from_rna(rna)
+    specs = cli_options.specs_from_rna(rna)
     assert [spec.name for spec in specs] == ["keep_cage", "quality", "count"]
-    request = cli.parse_command_line(["--no-keep-cage", "--quality", "HIGH", "--count", "4"],
+    request = cli_options.parse_command_line(["--no-keep-cage", "--quality", "HIGH", "--count", "4"],
                                      specs)
     assert request.options == {"keep_cage": False, "quality": 'HIGH', "count": 4}
 
 
 def test_a_property_named_like_an_own_option_gets_a_prefix(cli):
-    specs = cli.specs_from_rna(FakeRNA(FakeProp("output", 'STRING', "")))
-    request = cli.parse_command_line(["--setting-output", "x", "-o", "out.obj"], specs)
+    specs = cli_options.specs_from_rna(FakeRNA(FakeProp("output", 'STRING', "")))
+    request = cli_options.parse_command_line(["--setting-output", "x", "-o", "out.obj"], specs)
     assert request.options == {"output": "x"} and request.output == "out.obj"
 
 
 def test_keep_cage_is_passed_through_when_the_operator_has_it(cli, specs):
     if "keep_cage" not in {spec.name for spec in specs}:
         pytest.skip("the operator has no keep_cage property")
-    assert cli.parse_command_line(["--no-keep-cage"], specs).options == {"keep_cage": False}
+    assert cli_options.parse_command_line(["--no-keep-cage"], specs).options == {"keep_cage": False}
 
 
 # --- output planning and input expansion (no files) ---------------------------------------
 
 def test_one_input_to_a_file(cli):
-    jobs = cli.plan_outputs(["a.obj"], "out/b.ply", isdir=lambda _path: False)
+    jobs = cli_options.assign_outputs(["a.obj"], "out/b.ply", isdir=lambda _path: False)
     assert [(job.source, job.output) for job in jobs] == [("a.obj", "out/b.ply")]
 
 
 def test_several_inputs_into_a_folder_keep_stem_and_extension(cli):
-    jobs = cli.plan_outputs(["m/a.obj", "m/b.glb", "c.blend"], "out", isdir=lambda _path: False)
+    jobs = cli_options.assign_outputs(["m/a.obj", "m/b.glb", "c.blend"], "out", isdir=lambda _path: False)
     assert [job.output for job in jobs] == [os.path.join("out", name)
                                             for name in ("a.obj", "b.glb", "c.blend")]
 
 
 def test_format_sets_the_extension_in_a_folder(cli):
-    jobs = cli.plan_outputs(["a.obj", "b.ply"], "out/", fmt="glb", isdir=lambda _path: False)
+    jobs = cli_options.assign_outputs(["a.obj", "b.ply"], "out/", fmt="glb", isdir=lambda _path: False)
     assert [job.output for job in jobs] == [os.path.join("out/", "a.glb"),
                                             os.path.join("out/", "b.glb")]
 
 
 def test_several_inputs_into_one_file_are_refused(cli):
-    with pytest.raises(cli.UsageError, match="must be a folder"):
-        cli.plan_outputs(["a.obj", "b.obj"], "out.obj", isdir=lambda _path: False)
+    with pytest.raises(cli_options.UsageError, match="must be a folder"):
+        cli_options.assign_outputs(["a.obj", "b.obj"], "out.obj", isdir=lambda _path: False)
 
 
 def test_two_inputs_with_one_output_name_are_refused(cli):
-    with pytest.raises(cli.UsageError, match="both be written"):
-        cli.plan_outputs(["x/a.obj", "y/a.obj"], "out", isdir=lambda _path: False)
+    with pytest.raises(cli_options.UsageError, match="both be written"):
+        cli_options.assign_outputs(["x/a.obj", "y/a.obj"], "out", isdir=lambda _path: False)
 
 
 def test_unknown_output_extension_is_refused(cli):
-    with pytest.raises(cli.UsageError, match="unknown format '.xyz'"):
-        cli.plan_outputs(["a.obj"], "out.xyz", isdir=lambda _path: False)
+    with pytest.raises(cli_options.UsageError, match="unknown format '.xyz'"):
+        cli_options.assign_outputs(["a.obj"], "out.xyz", isdir=lambda _path: False)
 
 
 def test_unknown_input_extension_fails_only_that_input(cli):
-    jobs = cli.plan_outputs(["a.obj", "notes.txt"], "out", isdir=lambda _path: False)
+    jobs = cli_options.assign_outputs(["a.obj", "notes.txt"], "out", isdir=lambda _path: False)
     assert jobs[0].problem is None and "unknown format '.txt'" in jobs[1].problem
 
 
 def test_open_file_goes_to_the_output(cli):
-    jobs = cli.plan_outputs([None], "out", current_file="/p/scene.blend",
+    jobs = cli_options.assign_outputs([None], "out", current_file="/p/scene.blend",
                             isdir=lambda _path: True)
     assert jobs[0].output == os.path.join("out", "scene.blend")
     assert jobs[0].name == "scene.blend"
 
 
 def test_save_writes_blend_inputs_back(cli):
-    jobs = cli.plan_outputs(["a.blend", None], save=True, current_file="/p/scene.blend")
+    jobs = cli_options.assign_outputs(["a.blend", None], save=True, current_file="/p/scene.blend")
     assert [job.output for job in jobs] == ["a.blend", "/p/scene.blend"]
 
 
 def test_save_refuses_mesh_files(cli):
-    with pytest.raises(cli.UsageError, match="not one"):
-        cli.plan_outputs(["a.obj"], save=True)
+    with pytest.raises(cli_options.UsageError, match="not one"):
+        cli_options.assign_outputs(["a.obj"], save=True)
 
 
 def test_save_refuses_a_never_saved_file(cli):
-    with pytest.raises(cli.UsageError, match="never been saved"):
-        cli.plan_outputs([None], save=True, current_file="")
+    with pytest.raises(cli_options.UsageError, match="never been saved"):
+        cli_options.assign_outputs([None], save=True, current_file="")
 
 
 def test_patterns_are_expanded_and_sorted(cli):
     matches = {"m/*.obj": ["m/b.obj", "m/a.obj"]}
-    paths = cli.expand_inputs(["m/*.obj", "c.ply", "m/a.obj"], matcher=matches.get)
+    paths = cli_options.expand_inputs(["m/*.obj", "c.ply", "m/a.obj"], matcher=matches.get)
     assert paths == ["m/a.obj", "m/b.obj", "c.ply"]
 
 
 def test_pattern_matching_nothing_is_kept_to_fail_as_an_input(cli):
-    assert cli.expand_inputs(["none/*.obj"], matcher=lambda _pattern: []) == ["none/*.obj"]
+    assert cli_options.expand_inputs(["none/*.obj"], matcher=lambda _pattern: []) == ["none/*.obj"]
 
 
 def test_operator_error_text_is_one_line(cli):
     error = RuntimeError("Error: 'Cube': first line\nsecond line\n")
-    assert cli.operator_message(error) == "'Cube': first line; second line"
+    assert cli_options.operator_message(error) == "'Cube': first line; second line"
 
 
 # --- running on files ------------------------------------------------------------------------
@@ -666,7 +667,7 @@ def test_loop_one_level_on_a_cube_gives_48_triangles(cli, tmp_path):
 
 
 def test_real_mesh_gets_the_estimated_face_count(cli, tmp_path):
-    from subdivision_shading.operators import estimate_output_faces
+    from subdivision_shading.ops_subdiv import SCHEMES
     source = os.path.join(DATA, "spot_control_mesh.obj")
     _, corner_verts, face_offsets = read_obj(source)
     out = tmp_path / "spot.ply"
@@ -674,8 +675,8 @@ def test_real_mesh_gets_the_estimated_face_count(cli, tmp_path):
     header = out.read_bytes().split(b"end_header")[0].decode()
     faces = int(next(line.split()[2] for line in header.splitlines()
                      if line.startswith("element face")))
-    assert faces == estimate_output_faces(len(face_offsets) - 1, len(corner_verts),
-                                          'CATMULL_CLARK', 1)
+    assert faces == SCHEMES['CATMULL_CLARK'].faces_after(len(face_offsets) - 1,
+                                                         len(corner_verts), 1)
 
 
 def test_ply_output_has_the_subdivided_normals_unless_it_warns(cli, capsys, tmp_path):

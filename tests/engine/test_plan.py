@@ -4,7 +4,7 @@ same results as subdividing from scratch."""
 import numpy as np
 
 from meshes import read_obj
-from subdivision_shading.ops_subdiv import Plan, Settings, evaluate, subdivide
+from ops_subdiv import Plan, Settings, evaluate, subdivide
 
 
 def test_a_plan_reused_for_new_positions_equals_a_fresh_run():
@@ -64,7 +64,7 @@ def test_a_deferred_reblend_finished_with_surface_normals_equals_a_fresh_run():
 
 
 def test_a_refined_level_derives_its_edge_corners_like_a_sorted_topology():
-    from subdivision_shading.ops_subdiv.topology import Topology
+    from ops_subdiv.topology import Topology
     for scheme, name in (("CATMULL_CLARK", "grid_holes.obj"), ("LOOP", "hand_lowres.obj")):
         p, cv, fo = read_obj(name)
         fine = subdivide(p, cv, fo, scheme=scheme, levels=2).plan.final

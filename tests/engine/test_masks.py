@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from meshes import icosahedron, octahedron, quad_grid, read_obj, tetrahedron, triangle_grid
-from subdivision_shading.ops_subdiv import subdivide
+from ops_subdiv import subdivide
 
 
 def mask(mesh, scheme, row, **kw):

@@ -48,10 +48,10 @@ def test_cache_keeps_only_the_newest_entries():
 
 @pytest.mark.usefixtures("clean_scene")
 def test_operator_redo_with_another_blend_factor_reblends_the_cached_result(addon):
-    from subdivision_shading import operators
+    from subdivision_shading import run
     bpy.ops.mesh.primitive_cube_add()
     bpy.ops.object.subdivision_shading(levels=3, blend_factor=1.0)
-    hits = operators.RESULTS.hits["result"]
+    hits = run.RESULTS.hits["result"]
     # what undo does before a redo: the original mesh is back
     bpy.ops.wm.read_factory_settings(use_empty=True)
     bpy.ops.mesh.primitive_cube_add()
@@ -62,7 +62,7 @@ def test_operator_redo_with_another_blend_factor_reblends_the_cached_result(addo
     obj.data.attributes[".corner_vert"].data.foreach_get("value", cv)
     fo = np.append(np.array([f.loop_start for f in obj.data.polygons]), len(cv))
     bpy.ops.object.subdivision_shading(levels=3, blend_factor=0.25)
-    assert operators.RESULTS.hits["result"] == hits + 1
+    assert run.RESULTS.hits["result"] == hits + 1
     expected = subdivide(p.reshape(-1, 3), cv, fo, levels=3, blend_factor=0.25)
     got = np.empty(len(obj.data.loops) * 3, np.float32)
     obj.data.corner_normals.foreach_get("vector", got)

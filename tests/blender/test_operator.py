@@ -1,6 +1,6 @@
 """Tests of the Blender side: operator, property group, mesh reading and writing.
 
-The ``addon`` fixture (tests/conftest.py) imports the package as
+The ``addon`` fixture (tests/blender/conftest.py) imports the package as
 ``subdivision_shading`` and registers it; ``clean_scene`` (used by every
 test here) resets Blender to an empty factory scene before each test.
 
@@ -67,13 +67,13 @@ def test_property_group_has_the_fixed_property_names(addon):
 
 def test_every_engine_setting_is_a_property(addon):
     from subdivision_shading.ops_subdiv import Settings
-    from subdivision_shading.properties import setting_names
-    assert set(Settings.names()) <= set(setting_names())
+    from subdivision_shading.names import SETTING_NAMES
+    assert set(Settings.names()) <= set(SETTING_NAMES)
 
 
 def test_property_defaults_give_engine_defaults(addon):
     from subdivision_shading.ops_subdiv import Settings
-    from subdivision_shading.properties import settings_from
+    from subdivision_shading.run import settings_from
     obj = add_cube()
     got, default = settings_from(obj.subdivision_shading), Settings()
     for name in Settings.names():  # float properties are stored as float32
@@ -309,7 +309,7 @@ def test_invoke_falls_back_to_the_first_selected_mesh(addon):
 
 
 def test_copy_settings_copies_every_property(addon):
-    from subdivision_shading.properties import copy_settings
+    from subdivision_shading.run import copy_settings
     source, target = add_cube("Source"), add_cube("Target")
     stored = source.subdivision_shading
     stored.scheme, stored.levels, stored.blend_attribute = 'BUTTERFLY', 3, "mask"
@@ -677,28 +677,28 @@ def test_only_meshes_without_faces_cancels(addon):
 # --- pure functions --------------------------------------------------------------------
 
 def test_triangulation_message(addon):
-    from subdivision_shading.operators import triangulation_message
+    from subdivision_shading.messages import triangulation_message
     assert triangulation_message("Cube", 6, 'LOOP') == "Triangulated 6 faces of 'Cube' for Loop"
     assert triangulation_message("Cube", 1, 'BUTTERFLY').endswith("for Butterfly")
 
 
 def test_skipped_message(addon):
-    from subdivision_shading.operators import skipped_message
+    from subdivision_shading.messages import skipped_message
     assert skipped_message(["A", "B"]) == "Skipped 2 non-mesh objects: 'A', 'B'"
 
 
 def test_summary_message(addon):
-    from subdivision_shading.operators import summary_message
+    from subdivision_shading.messages import summary_message
     assert summary_message(1, 2, 6, 96) == (
         "Subdivision Shading: 1 mesh (2 objects), 6 -> 96 faces")
 
 
 @pytest.mark.parametrize("scheme, levels", [
     ('CATMULL_CLARK', 1), ('CATMULL_CLARK', 3), ('LOOP', 2), ('BUTTERFLY', 1)])
-def test_estimate_output_faces_is_exact_on_the_cube(addon, scheme, levels):
-    from subdivision_shading.operators import estimate_output_faces
+def test_estimated_output_faces_are_exact_on_the_cube(addon, scheme, levels):
+    from subdivision_shading.ops_subdiv import SCHEMES
     obj = add_cube()
-    estimate = estimate_output_faces(6, 24, scheme, levels)
+    estimate = SCHEMES[scheme].faces_after(6, 24, levels)
     run(scheme=scheme, levels=levels)
     assert estimate == len(obj.data.polygons)
 
@@ -722,7 +722,7 @@ def test_blend_attribute_candidates_list_point_floats_and_groups(addon):
 
 
 def test_reports_are_ordered_by_rising_severity(addon):
-    from subdivision_shading.operators import ordered_reports
+    from subdivision_shading.messages import ordered_reports
     messages = [('WARNING', "w1"), ('INFO', "i1"), ('ERROR', "e"), ('INFO', "i2")]
     assert ordered_reports(messages) == [
         ('INFO', "i1"), ('INFO', "i2"), ('WARNING', "w1"), ('ERROR', "e")]

@@ -10,7 +10,7 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from subdivision_shading.ops_subdiv import SubdivisionError, subdivide
+from ops_subdiv import SubdivisionError, subdivide
 
 SCHEMES = ["LOOP", "BUTTERFLY", "CATMULL_CLARK"]
 coordinate = st.floats(-10, 10, allow_nan=False, allow_infinity=False, width=32)

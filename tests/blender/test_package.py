@@ -29,8 +29,8 @@ import pytest
 
 import subdivision_shading  # the repository package, imported by conftest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-CHECK_SCRIPT = os.path.join(ROOT, "tests", "package_install_check.py")
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+CHECK_SCRIPT = os.path.join(ROOT, "tests", "blender", "package_install_check.py")
 PKG_ID = "subdivision_shading"
 TIMEOUT = 300  # seconds, for one subprocess
 

@@ -1,4 +1,4 @@
-"""Checks run in a fresh Python by tests/test_package.py (never collected by pytest).
+"""Checks run in a fresh Python by tests/blender/test_package.py (never collected by pytest).
 
 Two modes, each printing one JSON dict of findings on its last stdout line:
 

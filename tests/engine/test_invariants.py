@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from meshes import quad_grid, read_obj, triangle_grid
-from subdivision_shading.ops_subdiv import SubdivisionError, subdivide
+from ops_subdiv import SubdivisionError, subdivide
 
 SCHEMES = [("LOOP", "hand_lowres.obj"), ("BUTTERFLY", "hand_lowres.obj"),
            ("CATMULL_CLARK", "mixedFaring.obj")]

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from meshes import cube, icosahedron, match_vertices, quad_grid, read_obj, triangle_grid
-from subdivision_shading.ops_subdiv import Settings, SubdivisionError, subdivide
-from subdivision_shading.ops_subdiv.normals import vertex_normals
-from subdivision_shading.ops_subdiv.topology import Topology
+from ops_subdiv import Settings, SubdivisionError, subdivide
+from ops_subdiv.normals import vertex_normals
+from ops_subdiv.topology import Topology
 
 
 def unit(v):
@@ -242,7 +242,7 @@ def perturbed_icosahedron(seed):
 
 
 def test_triangle_corner_angles_equal_the_general_per_corner_angles():
-    from subdivision_shading.ops_subdiv import normals
+    from ops_subdiv import normals
     positions, corner_verts, topo = perturbed_icosahedron(7)
     xyz = normals._columns(positions)
     area = normals._face_area_columns(topo, xyz)
@@ -254,7 +254,7 @@ def test_triangle_corner_angles_equal_the_general_per_corner_angles():
 
 
 def test_triangle_face_areas_equal_the_general_face_areas():
-    from subdivision_shading.ops_subdiv import normals
+    from ops_subdiv import normals
     positions, corner_verts, topo = perturbed_icosahedron(8)
     xyz = normals._columns(positions)
     edges = normals._triangle_edges(topo, xyz)

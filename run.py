@@ -1,0 +1,483 @@
+"""A run: subdivide the selected meshes in place, everything or nothing.
+
+A run works in two phases: first every mesh is read and subdivided by the
+engine (:func:`compute_all`); only when all of them succeeded is anything
+written (:func:`write_job`).  An error therefore cancels with every object
+untouched.
+
+Every run reads an object's cage (its original mesh, see :mod:`cage`) when it
+has one, so running again or changing a setting never compounds subdivisions.
+:func:`apply` is the one path for the operator, Live (a setting changed in
+the panel re-applies at once, :func:`live_update`) and Edit Cage's Finish.
+
+Words: a *job* (:class:`MeshJob`) is one mesh datablock of a run; *props* is
+a holder of the Blender properties (the operator, or an object's
+``subdivision_shading``); *settings* is the engine's ``ops_subdiv.Settings``.
+"""
+
+import contextlib
+import dataclasses
+from dataclasses import dataclass, field
+
+import bpy
+
+import numpy as np
+
+from . import cage, compat, mesh_io, messages, preferences, visualize
+from .cache import ResultCache, content_digest, result_key, topology_key
+from .names import SETTING_NAMES
+from .ops_subdiv import SCHEMES, Settings, SubdivisionError, subdivide
+from .ops_subdiv.stencils import release_scratch
+
+
+class Cancel(Exception):
+    """Stops the run with a user-ready error message; nothing is written."""
+
+
+@dataclass
+class MeshJob:
+    """One mesh datablock to subdivide, and the objects of the run using it."""
+
+    mesh: bpy.types.Mesh  # written
+    cage: bpy.types.Mesh | None = None  # read, when the objects have one
+    objects: list = field(default_factory=list)
+    output: mesh_io.MeshOutput | None = None
+    faces_in: int = 0
+    faces_out: int = 0
+    blend_weights: object = None  # (V',) final blend weights, for visualize
+    result: object = None  # the engine's result (finished while writing)
+    cache_key: tuple = ()  # its keys in RESULTS
+    signature: tuple = ()  # (topology, data) of the output, see write_job
+
+    @property
+    def source(self):
+        """The mesh that is read: the cage, or the mesh itself on a first run."""
+        return self.cage if self.cage is not None else self.mesh
+
+
+# --- Properties and engine settings ---------------------------------------------
+
+def settings_from(props):
+    """Build the engine settings from the properties.
+
+    Parameters
+    ----------
+    props : properties.SettingsMixin or any object with the setting names
+        The operator, an object's ``subdivision_shading``, or the command's options.
+
+    Returns
+    -------
+    ops_subdiv.Settings
+
+    Raises
+    ------
+    ops_subdiv.SubdivisionError
+        When the combination is invalid (e.g. Normal Level above Levels).
+    """
+    return Settings(**{f.name: getattr(props, f.name) for f in dataclasses.fields(Settings)})
+
+
+def copy_settings(src, dst):
+    """Copy every Subdivision Shading setting from one holder to another.
+
+    Parameters
+    ----------
+    src, dst : properties.SettingsMixin
+        Operator or property group.
+    """
+    for name in SETTING_NAMES:
+        setattr(dst, name, getattr(src, name))
+
+
+# --- Live: a changed setting re-applies at once ---------------------------------
+
+_live_suspended = 0
+
+
+@contextlib.contextmanager
+def suspend_live():
+    """Within this block, setting properties does not re-apply (Live).
+
+    Used when the add-on itself writes settings (after a run, or a status).
+    """
+    global _live_suspended
+    _live_suspended += 1
+    try:
+        yield
+    finally:
+        _live_suspended -= 1
+
+
+def live_suspended():
+    """True inside :func:`suspend_live`."""
+    return _live_suspended > 0
+
+
+def live_update(obj, context):
+    """Re-apply an object's stored settings after one of them changed (Live).
+
+    The outcome is kept in ``obj.subdivision_shading.status`` for the panel,
+    since a property update cannot report.
+    """
+    props = obj.subdivision_shading
+    if obj.type != 'MESH' or obj.mode != 'OBJECT':
+        return
+    ok, reports = apply(context, [obj], props)
+    level, message = reports[-1]
+    with suspend_live():
+        props.status = message if ok or level != 'ERROR' else "Error: " + message
+
+
+# --- Phase one: check and compute -----------------------------------------------
+
+def collect_jobs(objects):
+    """Group the objects by mesh datablock.
+
+    Parameters
+    ----------
+    objects : iterable of bpy.types.Object
+
+    Returns
+    -------
+    jobs : list of MeshJob
+        One per mesh (and cage) with faces, each mesh once however many
+        objects share it.
+    non_mesh : list of str
+        Names of the objects that are not meshes.
+    no_faces : list of str
+        Names of the mesh objects without faces.
+    """
+    jobs, non_mesh, no_faces = {}, [], []
+    for obj in objects:
+        if obj.type != 'MESH':
+            non_mesh.append(obj.name)
+        elif len(cage.source_mesh(obj).polygons) == 0:
+            no_faces.append(obj.name)
+        else:
+            obj_cage = cage.cage_of(obj)
+            key = (obj.data.as_pointer(), obj_cage and obj_cage.as_pointer())
+            jobs.setdefault(key, MeshJob(mesh=obj.data, cage=obj_cage)).objects.append(obj)
+    return list(jobs.values()), non_mesh, no_faces
+
+
+def check_job(job, settings, limit):
+    """Refuse a mesh that cannot or should not be rewritten.
+
+    Raises
+    ------
+    Cancel
+    """
+    name = job.objects[0].name
+    for obj in job.objects:
+        if (message := messages.linked_message(obj)) is not None:
+            raise Cancel(message)
+    if job.mesh.is_editmode:
+        raise Cancel(f"'{name}' is in Edit Mode; switch to Object Mode")
+    if job.cage is not None and (message := cage.edited_message(job.objects[0])) is not None:
+        raise Cancel(message)
+    source = job.source
+    estimate = SCHEMES[settings.scheme].faces_after(
+        len(source.polygons), len(source.loops), settings.levels)
+    if estimate > limit:
+        raise Cancel(messages.too_large_message(name, estimate, settings.levels, limit))
+
+
+#: Plans and results of recent runs (see cache.py): redo with other blend
+#: settings reblends, a deformed mesh with the same faces reuses its plan.
+RESULTS = ResultCache(capacity=2)
+
+#: Weightings whose surface normals Blender computes itself (angle-weighted).
+BLENDER_SURFACE_WEIGHTINGS = {'ANGLE', 'CUSTOM'}
+
+
+def cached_subdivide(mesh_input, settings, base_normals, blend_weights):
+    """``subdivide`` through :data:`RESULTS`.
+
+    With angle-weighted surface normals the result is left unfinished
+    (``normals`` None): :func:`write_job` finishes it with Blender's own
+    vertex normals of the written mesh, and stores it under ``key``.
+
+    Returns
+    -------
+    result : ops_subdiv.SubdivisionResult
+    key : tuple
+        The result's cache key (see :mod:`cache`).
+
+    Raises
+    ------
+    SubdivisionError
+    """
+    sharp, creases = mesh_input.sharp_edges, mesh_input.creases
+    plan_key = topology_key(mesh_input.corner_verts, mesh_input.face_offsets,
+                            len(mesh_input.positions), settings, sharp,
+                            *(creases if creases is not None else ()))
+    key = (plan_key, result_key(plan_key, mesh_input.positions, base_normals, settings))
+    previous = RESULTS.result(key[1])
+    if previous is not None:
+        return previous.reblend(settings.blend_factor, settings.blend_source,
+                                blend_weights, settings.blend_interpolation,
+                                defer_surface=settings.normal_weighting
+                                in BLENDER_SURFACE_WEIGHTINGS), key
+    # Blender's vertex normals serve as surface normals unless sharp edges split them
+    defer = settings.normal_weighting in BLENDER_SURFACE_WEIGHTINGS and sharp is None
+    result = subdivide(mesh_input.positions, mesh_input.corner_verts,
+                       mesh_input.face_offsets, settings, base_normals=base_normals,
+                       blend_weights=blend_weights, sharp_edges=sharp, creases=creases,
+                       plan=RESULTS.plan(plan_key), defer_surface=defer)
+    return result, key
+
+
+def finish_with_blender_normals(mesh, result):
+    """Complete a deferred result with Blender's vertex normals of ``mesh``.
+
+    ``mesh`` holds the result's geometry and is about to get the result's
+    custom normals (any it has are dropped first).  The default blend needs
+    no surface normals and reads none.  Blender's vertex normals are
+    angle-weighted like the engine's ``'ANGLE'``; where Blender has no unit
+    normal (degenerate faces) the engine computes all of them instead, with
+    its documented fallbacks.
+    """
+    if not result.needs_surface_normals:  # the default blend: Blender's normals are not read
+        return result.finish(None)
+    surface = compat.read_surface_normals(mesh, drop_custom=True)
+    squared = np.einsum("ij,ij->i", surface, surface)
+    if not np.all(np.abs(squared - 1.0) < 2e-3):  # |n| within about 1e-3 of 1
+        return result.finish(None)
+    return result.finish(surface.astype(np.float64))
+
+
+def compute_job(job, settings, props, reports):
+    """Read one mesh and subdivide it; fill ``job.output``.
+
+    Parameters
+    ----------
+    job : MeshJob
+    settings : ops_subdiv.Settings
+    props : properties.SettingsMixin
+        For ``blend_attribute``, ``store_blend_weights`` and the Blender-side settings.
+    reports : list of (str, str)
+        ``(level, text)`` reports are appended here.
+
+    Raises
+    ------
+    Cancel
+    """
+    mesh, obj = job.source, job.objects[0]
+    mesh_input = mesh_io.read_mesh(mesh, triangles_only=SCHEMES[settings.scheme].needs_triangles,
+                                   obj=obj, use_sharp_edges=props.use_sharp_edges,
+                                   use_creases=props.use_creases)
+    if mesh_input.n_triangulated:
+        reports.append(('INFO', messages.triangulation_message(
+            obj.name, mesh_input.n_triangulated, settings.scheme)))
+
+    base_normals = blend_weights = None
+    if settings.normal_weighting == 'CUSTOM':
+        base_normals, had_custom = mesh_io.read_base_normals(mesh)
+        if not had_custom:
+            reports.append(('WARNING', messages.custom_normals_fallback_message(obj.name)))
+    if settings.blend_source == 'ATTRIBUTE':
+        try:
+            blend_weights = mesh_io.read_blend_weights(obj, mesh, props.blend_attribute)
+        except mesh_io.BlendWeightsError as error:
+            raise Cancel(str(error)) from error
+
+    try:
+        result, job.cache_key = cached_subdivide(mesh_input, settings, base_normals,
+                                                 blend_weights)
+    except SubdivisionError as error:
+        raise Cancel(messages.object_message(obj.name, error)) from error
+
+    for warning in result.warnings:
+        reports.append(('WARNING', messages.object_message(obj.name, warning)))
+    dropped = mesh_io.dropped_data(mesh)
+    if dropped:
+        reports.append(('WARNING', messages.dropped_data_message(obj.name, dropped)))
+    job.output = mesh_io.build_output(mesh_input, result, props.store_blend_weights,
+                                      props.uv_smooth)
+    job.faces_in = mesh_input.n_faces
+    job.faces_out = result.n_faces
+    job.blend_weights = result.blend_weights
+    job.result = result
+    job.signature = (repr(job.cache_key[0]), content_digest((
+        job.cache_key[1], props.uv_smooth, mesh_input.material_index, mesh_input.uv_maps,
+        mesh_input.attributes, mesh_input.shape_keys, mesh_input.vertex_groups)))
+
+
+def note_context(job, settings, reports):
+    """INFO reports on what the run does to an object's other data."""
+    for obj in job.objects:
+        if len(obj.modifiers):
+            reports.append(('INFO', messages.modifiers_message(obj.name, len(obj.modifiers))))
+    if job.source.has_custom_normals and settings.normal_weighting != 'CUSTOM':
+        reports.append(('INFO', messages.custom_normals_replaced_message(job.objects[0].name)))
+
+
+def compute_all(objects, props, reports, limit=preferences.DEFAULT_MAX_FACES, progress=None):
+    """Phase one: check and compute every mesh of ``objects``, writing nothing.
+
+    ``limit`` is the largest output (faces) allowed for one mesh.
+    ``progress`` (a :class:`Progress`) is begun with two steps per mesh, one
+    to compute and one to write, and advanced after each computed mesh.
+
+    Returns
+    -------
+    list of MeshJob
+        Every job has its output.
+
+    Raises
+    ------
+    Cancel
+    """
+    try:
+        settings = settings_from(props)
+    except SubdivisionError as error:
+        raise Cancel(f"Invalid settings: {error}") from error
+    jobs, non_mesh, no_faces = collect_jobs(objects)
+    if non_mesh:
+        reports.append(('WARNING', messages.skipped_message(non_mesh)))
+    if no_faces:
+        reports.append(('WARNING', messages.no_faces_message(no_faces)))
+    if not jobs:
+        raise Cancel("No selected mesh has faces")
+    for job in jobs:
+        check_job(job, settings, limit)
+    if progress is not None:
+        progress.begin(2 * len(jobs))
+    for step, job in enumerate(jobs, start=1):
+        compute_job(job, settings, props, reports)
+        note_context(job, settings, reports)
+        if progress is not None:
+            progress.update(step)
+    return jobs
+
+
+# --- Phase two: write -----------------------------------------------------------
+
+def reusable(job):
+    """What of the object's current mesh a write can keep.
+
+    The mesh holds the output of the last run from the cage (check_job made
+    sure it was not edited since).  When that output had the same topology
+    (plan), only positions and data are written; when also every input but
+    the blend settings was the same (a reblend), only the normals are.
+
+    Returns
+    -------
+    None, 'TOPOLOGY' or 'DATA'
+        See :func:`mesh_io.write_mesh`.
+    """
+    stored = job.objects[0].subdivision_shading
+    if job.cage is None or not stored.result_digest:
+        return None
+    topology, data = job.signature
+    if stored.result_topology != topology:
+        return None
+    return 'DATA' if stored.result_data == data else 'TOPOLOGY'
+
+
+def write_job(job, props, keep_cage=True):
+    """Write one computed mesh and store the settings on its objects.
+
+    On a first run with ``keep_cage`` the mesh is first copied into a cage;
+    without ``keep_cage`` an existing cage is released (the result is final).
+    A re-run from the cage rewrites only what changed (:func:`reusable`).
+    """
+    def final_normals(mesh):
+        if job.result.normals is None:
+            job.result = finish_with_blender_normals(mesh, job.result)
+        RESULTS.store(*job.cache_key, job.result)
+        return job.result.normals
+
+    owner = job.objects[0]
+    new_cage = job.cage
+    if keep_cage and new_cage is None:
+        new_cage = cage.make_cage(job.mesh)
+    keep = reusable(job)
+    mesh_io.write_mesh(job.mesh, job.output, owner, final_normals, keep)
+    visualize.write_after_run(job.mesh, props.visualize, job.blend_weights)
+    with suspend_live():
+        for obj in job.objects:
+            if obj.subdivision_shading != props:
+                copy_settings(props, obj.subdivision_shading)
+        if keep_cage:  # the cage is the mesh's: every user of it gets it
+            # 'DATA': the positions and faces the stored digest was checked against
+            digest = (owner.subdivision_shading.result_digest if keep == 'DATA'
+                      else cage.mesh_digest(job.output.positions, job.output.corner_verts))
+            cage.remember(cage.sharing_objects(job.mesh, (None, job.cage)), new_cage,
+                          digest, job.signature)
+        elif job.cage is not None:  # every user of the mesh, as when it was made
+            cage.release(job.cage, cage.sharing_objects(job.mesh, (job.cage,)))
+
+
+class Progress:
+    """The window manager's progress indicator over a run's steps.
+
+    A context manager: :meth:`begin` shows it once the number of steps is
+    known, leaving the block ends it.  Does nothing without a window manager.
+    """
+
+    def __init__(self, context):
+        self.wm = getattr(context, "window_manager", None)
+        self.total = None
+
+    def __enter__(self):
+        return self
+
+    def begin(self, total):
+        """Show the indicator for ``total`` steps."""
+        self.total = total
+        if self.wm is not None:
+            self.wm.progress_begin(0, total)
+
+    def update(self, step):
+        """Show ``step`` of the total."""
+        if self.wm is not None:
+            self.wm.progress_update(step)
+
+    def __exit__(self, *exc):
+        if self.wm is not None and self.total is not None:
+            self.wm.progress_end()
+        return False
+
+
+def apply(context, objects, props, keep_cage=True):
+    """Subdivide ``objects`` with ``props``: everything, or nothing on an error.
+
+    Parameters
+    ----------
+    context : bpy.types.Context
+    objects : list of bpy.types.Object
+    props : properties.SettingsMixin
+        The operator's properties, or an object's stored settings (Live).
+    keep_cage : bool
+        Keep (or make) each object's cage.
+
+    Returns
+    -------
+    ok : bool
+    reports : list of (str, str)
+        ``(level, text)`` reports, ordered for display.
+    """
+    reports = []
+    try:
+        return _apply(context, objects, props, keep_cage, reports)
+    finally:
+        release_scratch()  # the engine's work array (ops_subdiv.stencils)
+
+
+def _apply(context, objects, props, keep_cage, reports):
+    """:func:`apply` without the clean-up."""
+    with Progress(context) as progress:
+        try:
+            jobs = compute_all(objects, props, reports, preferences.max_output_faces(context),
+                               progress)
+        except Cancel as error:
+            reports.append(('ERROR', str(error)))
+            return False, messages.ordered_reports(reports)
+        for step, job in enumerate(jobs, start=len(jobs) + 1):
+            write_job(job, props, keep_cage)
+            progress.update(step)
+    reports.append(('INFO', messages.summary_message(
+        len(jobs), sum(len(job.objects) for job in jobs),
+        sum(job.faces_in for job in jobs), sum(job.faces_out for job in jobs))))
+    return True, messages.ordered_reports(reports)
