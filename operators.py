@@ -101,7 +101,7 @@ class OBJECT_OT_subdivision_shading(SettingsMixin, bpy.types.Operator):
 
     def draw(self, context):
         """Redo panel: the same layout as the sidebar panel."""
-        draw_settings(self.layout, self)
+        draw_settings(self.layout, self, "SUBDIVISION_SHADING_OT")
         self.layout.prop(self, "keep_cage")
 
 

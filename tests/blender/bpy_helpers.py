@@ -118,11 +118,15 @@ class FakeLayout:
 
     ``record`` maps every drawn property name to whether the row or column
     drawing it is active; ``labels`` and ``operators`` (shared by all
-    sub-layouts) list the label texts and operator idnames in order.
+    sub-layouts) list the label texts and operator idnames in order, and
+    ``panels`` the ids of the layout panels.  ``open_panels`` says whether
+    layout panels are drawn open (Blender gives a closed panel no body).
     """
 
-    def __init__(self, record, parent=None):
+    def __init__(self, record, parent=None, open_panels=True):
         self.record, self.parent, self.active = record, parent, True
+        self.open_panels = parent.open_panels if parent is not None else open_panels
+        self.panels = parent.panels if parent is not None else []
         self.use_property_split = self.use_property_decorate = False
         self.scale_y = 1.0
         self.labels = parent.labels if parent is not None else []
@@ -148,6 +152,15 @@ class FakeLayout:
 
     def separator(self, **_kw):
         pass
+
+    def panel(self, idname, default_closed=False):
+        self.panels.append((idname, default_closed))
+        header = FakeLayout(self.record, self)
+        return header, (FakeLayout(self.record, self) if self.open_panels else None)
+
+    def menu(self, idname, **_kw):
+        assert hasattr(bpy.types, idname), idname
+        self.operators.append(idname)
 
     def operator(self, idname, **_kw):
         module, name = idname.split(".")

@@ -358,15 +358,16 @@ def test_live_blend_after_the_default_blend_matches_a_fresh_run(addon):
 
 # --- the panel --------------------------------------------------------------------------
 
-def draw_panel(mode='OBJECT'):
+def draw_panel(mode='OBJECT', open_panels=True):
     """Draw the sidebar panel for the active object; return the fake layout."""
     import types
 
     from bpy_helpers import FakeLayout
     from subdivision_shading.panels import VIEW3D_PT_subdivision_shading
-    layout = FakeLayout({})
+    layout = FakeLayout({}, open_panels=open_panels)
     panel = types.SimpleNamespace(layout=layout)
-    context = types.SimpleNamespace(object=bpy.context.object, mode=mode)
+    context = types.SimpleNamespace(object=bpy.context.object, mode=mode,
+                                    preferences=bpy.context.preferences)
     VIEW3D_PT_subdivision_shading.draw(panel, context)
     return layout
 
@@ -374,7 +375,7 @@ def draw_panel(mode='OBJECT'):
 def test_panel_without_cage_says_apply_keeps_the_original(addon):
     add_cube()
     layout = draw_panel()
-    assert "No cage: Apply keeps the original mesh" in layout.labels
+    assert "No cage yet (Apply keeps one)" in layout.labels
     assert "live" in layout.record and "object.subdivision_shading" in layout.operators
 
 
@@ -382,7 +383,7 @@ def test_panel_with_cage_offers_restore_edit_and_keep(addon):
     add_cube()
     run(levels=1)
     layout = draw_panel()
-    assert "Cage: Cube (cage) (6 faces)" in layout.labels
+    assert "Cage: 6 faces" in layout.labels
     assert {"object.subdivision_shading_restore_cage", "object.subdivision_shading_edit_cage",
             "object.subdivision_shading_keep_result"} <= set(layout.operators)
 
