@@ -14,7 +14,7 @@ Entry point::
 
 Modules, each importing only those listed before it (and :mod:`.errors`,
 :mod:`.clock`): :mod:`.topology` (connectivity from flat arrays),
-:mod:`.cleanup` (any polygon soup made manifold, with warnings),
+:mod:`.cleanup` (any polygon soup checked as Blender takes it, with warnings),
 :mod:`.stencils` (the sparse linear maps), :mod:`.refinement` (child
 connectivity), :mod:`.creases` (semi-sharp crease rules), :mod:`.loop`,
 :mod:`.butterfly`, :mod:`.catmull_clark` (the masks), :mod:`.schemes` (one

@@ -122,16 +122,17 @@ def _chain_neighbours(topo, hard):
     return count, first, second
 
 
-def _add_four_point(b, topo, rows, edges, hard, scale):
+def _add_four_point(b, topo, rows, edges, hard, scale, corner):
     """The 4-point curve rule -1/16, 9/16, 9/16, -1/16 along hard edges (a, b).
 
     The outer points are each end's other hard neighbour; an end that is not
-    on exactly two hard edges (a chain's end, a corner) is extrapolated
-    linearly (2a - b), which keeps the rule affine.
+    on exactly two hard edges (a chain's end, a corner) or is a ``corner``
+    (a non-manifold vertex) is extrapolated linearly (2a - b), which keeps
+    the rule affine.
     """
     count, first, second = _chain_neighbours(topo, hard)
     for near, far in ((edges[:, 0], edges[:, 1]), (edges[:, 1], edges[:, 0])):
-        on_chain = count[near] == 2
+        on_chain = (count[near] == 2) & ~corner[near]
         other = np.where(first[near] == far, second[near], first[near])
         b.add(rows, near, 9.0 / 16.0 * scale)
         t = on_chain
@@ -182,8 +183,10 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
         crease chain) and wings are reflected across it; a fractional edge
         blends the 4-point and the smooth point by its sharpness.
     vertex_sharpness : (V,) float, optional
-        Corner sharpness of every vertex: Butterfly interpolates, so it
-        changes nothing here; it is passed down to the child level.
+        Corner sharpness of every vertex: Butterfly interpolates, so a
+        finite one changes nothing here; it is passed down to the child
+        level.  An infinite one (a non-manifold vertex) ends crease chains
+        and is no extraordinary end: its edges take the 8-point stencil.
     clock : Clock, optional
         Times the split as ``'topology'`` and the masks as ``'stencils'``
         (:mod:`.clock`).
@@ -210,17 +213,21 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
         es = np.zeros(e) if edge_sharpness is None else np.asarray(edge_sharpness, dtype=np.float64)
         hard = topo.boundary_edge | (es >= 1.0)
         w = np.where(topo.boundary_edge, 1.0, np.minimum(es, 1.0))
+        # non-manifold vertices (infinitely sharp, :mod:`.creases`) end crease
+        # chains and have no one-ring of their own
+        corner = (np.zeros(v, dtype=bool) if vertex_sharpness is None
+                  else np.isinf(vertex_sharpness))
 
         # boundary and crease edges: the 4-point rule along their chain
         crease = np.flatnonzero(w > 0)
-        _add_four_point(b, topo, rows[crease], topo.edges[crease], hard, w[crease])
+        _add_four_point(b, topo, rows[crease], topo.edges[crease], hard, w[crease], corner)
 
         # smooth (and partly creased) interior edges
         inner = np.flatnonzero(w < 1.0)
         keep = 1.0 - w[inner]
         h0, h1 = topo.edge_corners[inner, 0], topo.edge_corners[inner, 1]
         hard_count = np.bincount(topo.edges[hard].ravel(), minlength=v)
-        extra = (hard_count == 0) & (topo.valence != 6)
+        extra = (hard_count == 0) & (topo.valence != 6) & ~corner
         x0, x1 = extra[cv[h0]], extra[cv[h1]]
         regular = ~(x0 | x1)
         r = rows[inner[regular]]

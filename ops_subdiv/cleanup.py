@@ -1,92 +1,74 @@
-"""Turn any polygon soup into a mesh the schemes can refine, and say what changed.
+"""Take any polygon soup as Blender's Subdivision Surface modifier takes it, and say what is odd.
 
-Subdivision needs every edge to join at most two faces with opposite
-windings, and the faces around every vertex to form one fan.  Real meshes
-(scans, game exports, half-finished models) break these rules; instead of
-refusing them, :func:`clean` works around each problem where the method is
-still well defined, and describes each change in a warning:
+Blender's modifier (OpenSubdiv) subdivides every face it is given, and so do
+we: :func:`clean` only drops faces with fewer than three corners (they have
+no area and Blender cannot store them).  Everything else is kept, connected,
+and refined by OpenSubdiv's rules (see :mod:`.topology` and
+:func:`.creases.nonmanifold_corners`):
 
-* **repeated vertices** in a row inside a face are merged; a face left with
-  fewer than three corners is dropped (it has no area to subdivide);
-* **duplicate faces** (the same vertices as an earlier face) are dropped;
-* **non-manifold edges** (three or more faces), **inconsistent windings**
-  (two faces that run through their shared edge the same way) and
-  **non-manifold vertices** (several fans of faces meeting at one vertex,
-  "bowties") are *cut*: every vertex gets one copy per fan of faces that are
-  joined through proper two-face edges.  Each piece is then an ordinary
-  manifold surface, refined with the boundary rules along the cut, and the
-  copies stay at the same position in the result.
+* **non-manifold edges** (three or more faces, two faces that run through
+  them the same way, i.e. opposite windings, or used twice by one face) are
+  refined as infinitely sharp creases: their edge points are midpoints, and
+  the surfaces on each side meet along them;
+* **non-manifold vertices** (several fans of faces meeting at one vertex,
+  "bowties", and the ends of non-manifold edges) stay in place as corners,
+  except in the middle of a chain of edges shared by three or more sheets,
+  which follows the crease;
+* **back-to-back faces** (the same corners in the opposite order) are an
+  ordinary closed, two-sided sheet; **duplicate faces** (the same corners in
+  the same order) are joined by non-manifold edges;
+* **repeated corners** (a quad written ``4 3 5 5``) make degenerate faces
+  with a degenerate edge ``(5, 5)``, kept as Blender keeps them.
 
-Everything is vectorized; the fans are found by propagating the smallest
-corner index through the links between corners that share a proper edge.
+The warnings say what was found, so the user can repair the mesh if the
+result is not what they expected.  :func:`cut_along` cuts a mesh along marked
+edges (the sharp edges of the normal field, :mod:`.sharp`).
 """
 
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .creases import nonmanifold_corners
 from .errors import SubdivisionError, first_indices
-from .topology import INDEX, check_arrays, group_sorted
+from .topology import INDEX, Topology, check_arrays, corner_fans, group_sorted
 
 
 @dataclass
 class Cleaned:
-    """A mesh ready for :class:`~ops_subdiv.topology.Topology`.
+    """A mesh ready for the schemes, with its :class:`~ops_subdiv.topology.Topology`.
 
     Attributes
     ----------
     n_verts : int
     corner_verts : (C,) int
     face_offsets : (F + 1,) int
+    topology : Topology
+        Connectivity of these faces.
     vertex_origin : (V,) int or None
-        The input vertex of every vertex (copies made by cuts come after the
-        input vertices); None when no vertex was copied.
+        The input vertex of every vertex; None (vertices are never copied:
+        the field stays for the callers that map through it).
     corner_origin : (C,) int or None
         The input corner of every corner; None when no corner was removed.
     face_origin : (F,) int or None
         The input face of every face; None when no face was removed.
     warnings : list of str
-        One sentence per kind of change.
-    edge_groups : tuple or None
-        :func:`~ops_subdiv.topology.group_sorted` of these corners' edge keys,
-        found while looking for fans, for the Topology to reuse (None when
-        vertices were copied, which changes the keys).
+        One sentence per kind of change or oddity found.
     """
 
     n_verts: int
     corner_verts: np.ndarray
     face_offsets: np.ndarray
+    topology: Topology = None
     vertex_origin: np.ndarray = None
     corner_origin: np.ndarray = None
     face_origin: np.ndarray = None
     warnings: list = field(default_factory=list)
-    edge_groups: tuple = None
 
 
 def _faces_of(face_offsets):
     sizes = np.diff(face_offsets)
     return sizes, np.repeat(np.arange(sizes.size, dtype=INDEX), sizes)
-
-
-def _next_corner(face_offsets, sizes):
-    """Next corner in the same face (faces may be empty while cleaning)."""
-    n = int(face_offsets[-1])
-    nxt = np.arange(1, n + 1, dtype=INDEX)
-    last = face_offsets[1:] - 1
-    nxt[last[sizes > 0]] = face_offsets[:-1][sizes > 0]
-    return nxt
-
-
-def _keep_corners(cv, fo, keep):
-    """Keep the marked corners (faces stay, possibly smaller).
-
-    Returns the new corner_verts, face_offsets and the kept corner indices.
-    """
-    sizes, cf = _faces_of(fo)
-    kept = np.flatnonzero(keep)
-    new_fo = np.zeros(sizes.size + 1, dtype=INDEX)
-    np.cumsum(np.bincount(cf[kept], minlength=sizes.size), out=new_fo[1:])
-    return cv[kept], new_fo, kept
 
 
 def _drop_faces(cv, fo, drop):
@@ -99,27 +81,6 @@ def _drop_faces(cv, fo, drop):
     new_fo = np.zeros(np.count_nonzero(~drop) + 1, dtype=INDEX)
     np.cumsum(sizes[~drop], out=new_fo[1:])
     return cv[kept], new_fo, kept, np.flatnonzero(~drop)
-
-
-def _merge_repeats(cv, fo, warnings):
-    """Merge runs of the same vertex inside a face (a face of one vertex keeps none)."""
-    sizes, cf = _faces_of(fo)
-    repeated = cv == cv[_next_corner(fo, sizes)]
-    if not repeated.any():
-        return cv, fo, None
-    faces = np.unique(cf[repeated])
-    warnings.append(f"merged repeated vertices in {faces.size} face(s) "
-                    f"(faces {first_indices(faces)})")
-    return _keep_corners(cv, fo, ~repeated)
-
-
-def _drop_small(cv, fo, warnings, face_names):
-    small = np.diff(fo) < 3
-    if not small.any():
-        return cv, fo, None, None
-    warnings.append(f"dropped {int(small.sum())} face(s) with fewer than 3 distinct corners "
-                    f"(faces {first_indices(face_names[small])})")
-    return _drop_faces(cv, fo, small)
 
 
 def _repeated_rows(rows, n):
@@ -147,152 +108,63 @@ def _repeated_rows(rows, n):
     return out
 
 
-def _drop_duplicates(cv, fo, warnings, face_names):
-    """Faces with the same vertex set as an earlier face of the same size."""
-    sizes, _ = _faces_of(fo)
-    dup = np.zeros(sizes.size, dtype=bool)
-    n = int(cv.max(initial=0)) + 1
-    for m in np.unique(sizes):
-        faces = np.flatnonzero(sizes == m)
-        rows = np.sort(cv[fo[faces][:, None] + np.arange(m)], axis=1)
+def _duplicate_faces(topo):
+    """(F,) bool: faces with the same vertex set as an earlier face of the same size."""
+    dup = np.zeros(topo.n_faces, dtype=bool)
+    n = max(topo.n_verts, 1)
+    for faces, rows in topo.sorted_face_rows:
         dup[faces[_repeated_rows(rows, n)]] = True
-    if not dup.any():
-        return cv, fo, None, None
-    warnings.append(f"dropped {int(dup.sum())} duplicate face(s) "
-                    f"(faces {first_indices(face_names[dup])})")
-    return _drop_faces(cv, fo, dup)
+    return dup
 
 
-def _fans(n_verts, cv, fo, cut=None):
-    """The fan of every corner; count the edge problems that cut fans.
-
-    ``cut`` (C,) bool, optional, marks half-edges (by their first corner) that
-    separate fans even where the edge is proper (sharp edges).
-
-    Returns
-    -------
-    fan : (C,) int
-        Every corner's fan, named by the fan's smallest corner: corners at
-        the same vertex with the same value lie in one fan.
-    nonmanifold_edges, inconsistent_edges : int
-    edge_groups : tuple
-        ``group_sorted`` of the edge keys ``min * max(n_verts, 1) + max`` of
-        every half-edge, as :class:`~ops_subdiv.topology.Topology` makes them.
-    """
-    sizes, _ = _faces_of(fo)
-    nxt = _next_corner(fo, sizes)
-    a, b = cv, cv[nxt]
-    lo, hi = np.minimum(a, b), np.maximum(a, b)
-    edge_groups = group_sorted(lo * max(n_verts, 1) + hi)
-    order, starts, edge = edge_groups
-    count = np.bincount(edge)
-    # a proper edge has two half-edges running opposite ways
-    first = order[starts]
-    second = order[np.minimum(starts + 1, order.size - 1)]
-    two = count == 2
-    opposite = two & (a[first] == b[second])
-    twin = np.full(cv.size, -1, dtype=INDEX)
-    twin[first[opposite]] = second[opposite]
-    twin[second[opposite]] = first[opposite]
-    if cut is not None:
-        joined = twin >= 0
-        blocked = joined & (cut | cut[np.where(joined, twin, 0)])
-        twin[blocked] = -1
-    # corner c (at v) and the corner at v after its twin half-edge share an edge
-    c = np.flatnonzero(twin >= 0)
-    d = nxt[twin[c]]
-    fan = np.arange(cv.size, dtype=INDEX)
-    while True:
-        before = fan.copy()
-        np.minimum.at(fan, c, fan[d])
-        np.minimum.at(fan, d, fan[c])
-        fan = fan[fan]
-        if np.array_equal(fan, before):
-            break
-    return (fan, int(np.count_nonzero(count > 2)), int(np.count_nonzero(two & ~opposite)),
-            edge_groups)
-
-
-def _copy_per_fan(n_verts, cv, fan):
-    """One vertex per fan: the first fan of a vertex keeps it, the others get copies.
-
-    Returns
-    -------
-    new_cv : (C,) int
-    origin : (V',) int or None
-        The original vertex of every vertex (None when nothing was copied).
-    copied : (k,) int
-        The vertices that were copied.
-    """
-    # a fan is named by its smallest corner: one fan per vertex (the usual
-    # case) when every corner's fan is the smallest at its vertex
-    smallest = np.full(n_verts, cv.size, dtype=INDEX)
-    np.minimum.at(smallest, cv, fan)
-    if np.array_equal(smallest[cv], fan):
-        return cv, None, np.zeros(0, dtype=INDEX)
-    order, starts, group = group_sorted(cv * max(cv.size, 1) + fan)
-    group_vert = cv[order[starts]]
-    first_of_vert = np.ones(starts.size, dtype=bool)
-    first_of_vert[1:] = group_vert[1:] != group_vert[:-1]
-    extra = np.flatnonzero(~first_of_vert)
-    if extra.size == 0:
-        return cv, None, extra
-    new_id = group_vert.copy()
-    new_id[extra] = n_verts + np.arange(extra.size, dtype=INDEX)
-    origin = np.concatenate([np.arange(n_verts, dtype=INDEX), group_vert[extra]])
-    return new_id[group], origin, np.unique(group_vert[extra])
-
-
-def cut_along(n_verts, corner_verts, face_offsets, cut):
-    """Copy vertices so that the marked half-edges become boundaries.
-
-    Used for sharp edges: the normal field is refined on the mesh cut along
-    them, so each side keeps its own normals.
-
-    Parameters
-    ----------
-    n_verts : int
-    corner_verts : (C,) int
-        A manifold mesh (see :func:`clean`).
-    face_offsets : (F + 1,) int
-    cut : (C,) bool
-        Half-edges (by their first corner) to cut along; an edge is cut if
-        either of its half-edges is marked.
-
-    Returns
-    -------
-    corner_verts : (C,) int
-    vertex_origin : (V',) int or None
-    """
-    cv = np.asarray(corner_verts, dtype=INDEX)
-    fo = np.asarray(face_offsets, dtype=INDEX)
-    fan = _fans(n_verts, cv, fo, np.asarray(cut, dtype=bool))[0]
-    new_cv, origin, _ = _copy_per_fan(n_verts, cv, fan)
-    return new_cv, origin
-
-
-def _cut_fans(n_verts, cv, fo, warnings):
-    """Corners with one vertex per fan, the vertex origins (None: no copies), and
-    the edge grouping of the corners when they are unchanged (else None)."""
-    fan, bad_edges, flipped, edge_groups = _fans(n_verts, cv, fo)
-    new_cv, origin, copied = _copy_per_fan(n_verts, cv, fan)
-    if origin is None:
-        return cv, None, edge_groups
+def _describe(topo, face_names, warnings):
+    """Warnings for what is not a clean manifold (all of it is kept)."""
+    repeating = topo.repeating_face
+    if repeating.any():
+        warnings.append(f"{int(repeating.sum())} face(s) use a vertex more than once "
+                        f"(faces {first_indices(face_names[repeating])}): kept as "
+                        "degenerate faces, as Blender's modifier keeps them")
+    dup = _duplicate_faces(topo)
+    if dup.any():
+        warnings.append(f"{int(dup.sum())} duplicate face(s) (faces "
+                        f"{first_indices(face_names[dup])}) use the same vertices as "
+                        "another face: kept, as Blender's modifier keeps them")
+    nm = topo.nonmanifold_edge & (topo.edges[:, 0] != topo.edges[:, 1])
+    if not nm.any() and not topo.nonmanifold_vert.any():
+        return
+    a = topo.corner_verts
+    count = topo.edge_face_count
     parts = []
-    if bad_edges:
-        parts.append(f"{bad_edges} edge(s) shared by more than two faces")
-    if flipped:
-        parts.append(f"{flipped} edge(s) between faces of opposite winding "
-                     "(recalculate normals to join them)")
-    causes = f" at {'; '.join(parts)}" if parts else ""
-    warnings.append(f"non-manifold mesh cut into manifold pieces{causes}: {copied.size} "
-                    f"vertex(es) where separate fans of faces meet were split "
-                    f"(vertices {first_indices(copied)})")
-    return new_cv, origin, None
+    over = nm & (count > 2)
+    if over.any():
+        parts.append(f"{int(over.sum())} edge(s) shared by more than two faces")
+    pair = nm & (count == 2)
+    if pair.any():
+        # the two half-edges of every such edge, side by side once sorted by edge
+        halves = np.flatnonzero(pair[topo.corner_edge])
+        halves = halves[np.argsort(topo.corner_edge[halves], kind="stable")]
+        first, second = halves[0::2], halves[1::2]
+        same_face = topo.corner_face[first] == topo.corner_face[second]
+        flipped = int(np.count_nonzero(~same_face & (a[first] == a[second])))
+        if flipped:
+            parts.append(f"{flipped} edge(s) between faces of opposite winding "
+                         "(recalculate normals to join them smoothly)")
+        if same_face.any():
+            parts.append(f"{int(same_face.sum())} edge(s) used twice by one face")
+    corners = nonmanifold_corners(topo)
+    if not parts and not corners.any():
+        return  # only the degenerate edges of repeated corners, reported above
+    text = "non-manifold mesh kept connected, as Blender's modifier keeps it"
+    if parts:
+        text += f": {'; '.join(parts)}, refined as sharp creases"
+    if corners.any():
+        text += (f"{';' if parts else ':'} {int(corners.sum())} vertex(es) where it is not "
+                 f"manifold kept in place as corners (vertices {first_indices(corners)})")
+    warnings.append(text)
 
 
 def clean(n_verts, corner_verts, face_offsets):
-    """Make a polygon mesh manifold, recording how to map data back.
+    """Check a polygon mesh, drop faces of fewer than three corners, and build its topology.
 
     Parameters
     ----------
@@ -313,23 +185,83 @@ def clean(n_verts, corner_verts, face_offsets):
     cv = np.ascontiguousarray(corner_verts, dtype=INDEX)
     fo = np.ascontiguousarray(face_offsets, dtype=INDEX)
     warnings = []
-    corner_origin = np.arange(cv.size, dtype=INDEX)
     face_origin = np.arange(fo.size - 1, dtype=INDEX)
-
-    cv, fo, kept = _merge_repeats(cv, fo, warnings)
-    if kept is not None:
-        corner_origin = corner_origin[kept]
-    for step in (_drop_small, _drop_duplicates):
-        cv, fo, kept, faces = step(cv, fo, warnings, face_origin)
-        if kept is not None:
-            corner_origin, face_origin = corner_origin[kept], face_origin[faces]
+    corner_origin = None
+    small = np.diff(fo) < 3
+    if small.any():
+        warnings.append(f"dropped {int(small.sum())} face(s) with fewer than 3 corners "
+                        f"(faces {first_indices(small)})")
+        cv, fo, corner_origin, face_origin = _drop_faces(cv, fo, small)
     if fo.size == 1:
         raise SubdivisionError("the mesh has no faces to subdivide")
-    cv, vertex_origin, edge_groups = _cut_fans(n_verts, cv, fo, warnings)
-    n_out = n_verts if vertex_origin is None else vertex_origin.size
-    changed = corner_origin.size != len(corner_verts)
+    topo = Topology(n_verts, cv, fo)
+    _describe(topo, face_origin, warnings)
     return Cleaned(
-        n_verts=n_out, corner_verts=cv, face_offsets=fo, vertex_origin=vertex_origin,
-        corner_origin=corner_origin if changed else None,
-        face_origin=face_origin if face_origin.size != len(face_offsets) - 1 else None,
-        warnings=warnings, edge_groups=edge_groups)
+        n_verts=int(n_verts), corner_verts=cv, face_offsets=fo, topology=topo,
+        corner_origin=corner_origin, face_origin=None if corner_origin is None else face_origin,
+        warnings=warnings)
+
+
+def _copy_per_fan(n_verts, cv, fan):
+    """One vertex per fan: the first fan of a vertex keeps it, the others get copies.
+
+    Returns
+    -------
+    new_cv : (C,) int
+    origin : (V',) int or None
+        The original vertex of every vertex (None when nothing was copied).
+    """
+    # a fan is named by its smallest corner: one fan per vertex (the usual
+    # case) when every corner's fan is the smallest at its vertex
+    smallest = np.full(n_verts, cv.size, dtype=INDEX)
+    np.minimum.at(smallest, cv, fan)
+    if np.array_equal(smallest[cv], fan):
+        return cv, None
+    order, starts, group = group_sorted(cv * max(cv.size, 1) + fan)
+    group_vert = cv[order[starts]]
+    first_of_vert = np.ones(starts.size, dtype=bool)
+    first_of_vert[1:] = group_vert[1:] != group_vert[:-1]
+    extra = np.flatnonzero(~first_of_vert)
+    if extra.size == 0:
+        return cv, None
+    new_id = group_vert.copy()
+    new_id[extra] = n_verts + np.arange(extra.size, dtype=INDEX)
+    origin = np.concatenate([np.arange(n_verts, dtype=INDEX), group_vert[extra]])
+    return new_id[group], origin
+
+
+def cut_along(n_verts, corner_verts, face_offsets, cut):
+    """Copy vertices so that the marked half-edges become boundaries.
+
+    Used for sharp edges: the normal field is refined on the mesh cut along
+    them, so each side keeps its own normals.  A vertex on a marked edge gets
+    one copy per fan of faces between marked (or non-manifold, or boundary)
+    edges; a vertex on no marked edge stays whole, even where separate fans
+    meet (a non-manifold vertex keeps one normal).
+
+    Parameters
+    ----------
+    n_verts : int
+    corner_verts : (C,) int
+    face_offsets : (F + 1,) int
+    cut : (C,) bool
+        Half-edges (by their first corner) to cut along; an edge is cut if
+        either of its half-edges is marked.
+
+    Returns
+    -------
+    corner_verts : (C,) int
+    vertex_origin : (V',) int or None
+    """
+    topo = Topology(n_verts, corner_verts, face_offsets)
+    cv, cut = topo.corner_verts, np.asarray(cut, dtype=bool)
+    fan = corner_fans(cv, topo.corner_next, topo.corner_twin, cut)
+    on_cut = np.zeros(topo.n_verts, dtype=bool)
+    on_cut[cv[cut]] = True
+    on_cut[cv[topo.corner_next[cut]]] = True
+    whole = ~on_cut[cv]
+    if whole.any():
+        smallest = np.full(topo.n_verts, cv.size, dtype=INDEX)
+        np.minimum.at(smallest, cv[whole], np.flatnonzero(whole))
+        fan = np.where(whole, smallest[cv], fan)
+    return _copy_per_fan(topo.n_verts, cv, fan)

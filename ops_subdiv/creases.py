@@ -13,15 +13,55 @@ sharp) and every vertex one too; an edge with ``s > 0`` is *creased*.  Per level
 * where the rule changes from this level to the next, the two masks are
   blended with the mean sharpness of what turns smooth, clamped to 1;
 * the children's sharpness is one less ("uniform" creasing).
+
+Boundary and non-manifold edges are infinitely sharp (they have no twin), and
+so are non-manifold vertices (:func:`nonmanifold_corners`), as OpenSubdiv
+makes them.
 """
 
 import numpy as np
 
 SMOOTH, CREASE, CORNER = 0, 1, 2
 
+#: OpenSubdiv's infinite sharpness (``Sdc::Crease::SHARPNESS_INFINITE``), the
+#: most Blender's crease 1.0 gives.
+SHARPNESS_INFINITE = 10.0
 
-def crease_sharpness(topo, vertex_origin, creases):
+
+def nonmanifold_corners(topo):
+    """Non-manifold vertices that become corners (OpenSubdiv's rule).
+
+    Every non-manifold vertex is made infinitely sharp except on an interior
+    non-manifold crease: exactly two non-manifold edges, no boundary edge and
+    more faces than edges (three or more sheets along one chain of edges),
+    where it takes the crease rule along the two non-manifold edges
+    (``Far::TopologyRefinerFactoryBase::prepareComponentTagsAndSharpness``).
+
+    Parameters
+    ----------
+    topo : Topology
+
+    Returns
+    -------
+    (V,) bool
+    """
+    nm = topo.nonmanifold_vert
+    if not nm.any():
+        return nm
+    v = topo.n_verts
+    nm_edges = np.bincount(topo.edges[topo.nonmanifold_edge].ravel(), minlength=v)
+    one_face = np.bincount(topo.edges[topo.edge_face_count == 1].ravel(), minlength=v)
+    crease = (nm_edges == 2) & (one_face == 0) & (topo.vert_face_count > topo.valence)
+    return nm & ~crease
+
+
+def crease_sharpness(topo, vertex_origin, creases, two_edge_vertices=False,
+                     vertex_sharpness=None):
     """Per-edge and per-vertex sharpness of ``topo`` from the input's creases.
+
+    Non-manifold edges need none (they have no twin and are refined as
+    boundaries); non-manifold vertices get an infinite sharpness where
+    :func:`nonmanifold_corners` says so, which their children keep.
 
     Parameters
     ----------
@@ -35,23 +75,44 @@ def crease_sharpness(topo, vertex_origin, creases):
         numbering, checked (:func:`.plan.as_creases`): vertex pairs (S, 2)
         of crease edges, their sharpness (S,), and a sharpness per input
         vertex or None.
+    two_edge_vertices : bool
+        Blender's rule for Catmull-Clark (its modifier's topology refiner
+        factory): a vertex with exactly two edges adds the smaller of their
+        crease sharpness to its own, up to :data:`SHARPNESS_INFINITE`, so a
+        plane whose border edges are creased keeps its corners.
+    vertex_sharpness : (V,) float, optional
+        The vertex sharpness to use as it is (one computed by this function
+        for another mesh over the same vertices, e.g. the mesh the normals
+        are cut from); the rules above are then not applied again.
 
     Returns
     -------
     edge_sharpness : (E,) float64 or None
-        None (both are) when ``creases`` is None.
+        None (both are) when there are no creases and no vertex is made a corner.
     vertex_sharpness : (V,) float64 or None
     """
-    if creases is None:
+    corners = nonmanifold_corners(topo) if vertex_sharpness is None else None
+    if creases is None and (vertex_sharpness is None or not np.any(vertex_sharpness)) and (
+            corners is None or not corners.any()):
         return None, None
-    pairs, edge_values, vertex_values = creases
     es = np.zeros(topo.n_edges)
-    hit = topo.find_edges(pairs, vertex_origin)
-    es[hit >= 0] = np.asarray(edge_values, dtype=np.float64)[hit[hit >= 0]]
     vs = np.zeros(topo.n_verts)
-    if vertex_values is not None:
-        origin = np.arange(topo.n_verts) if vertex_origin is None else vertex_origin
-        vs = np.asarray(vertex_values, dtype=np.float64)[origin]
+    if creases is not None:
+        pairs, edge_values, vertex_values = creases
+        hit = topo.find_edges(pairs, vertex_origin)
+        es[hit >= 0] = np.asarray(edge_values, dtype=np.float64)[hit[hit >= 0]]
+        if vertex_values is not None:
+            origin = np.arange(topo.n_verts) if vertex_origin is None else vertex_origin
+            vs = np.asarray(vertex_values, dtype=np.float64)[origin]
+    if vertex_sharpness is not None:
+        return es, np.asarray(vertex_sharpness, dtype=np.float64)
+    if two_edge_vertices and creases is not None:
+        two = (topo.valence == 2) & (vs < SHARPNESS_INFINITE)
+        if two.any():
+            smaller = np.full(topo.n_verts, np.inf)
+            np.minimum.at(smaller, topo.edges.ravel(), np.repeat(es, 2))
+            vs[two] = np.minimum(vs[two] + smaller[two], SHARPNESS_INFINITE)
+    vs[corners] = np.inf
     return es, vs
 
 

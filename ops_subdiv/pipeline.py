@@ -2,8 +2,9 @@
 
 The pipeline:
 
-0. Make the input manifold where it is not (:mod:`.cleanup`), noting each
-   change in the result's warnings.
+0. Check the input (:mod:`.cleanup`): non-manifold edges and vertices are
+   kept connected, as Blender's modifier keeps them, and noted in the
+   result's warnings.
 1. Build each level's stencil table from the topology (:mod:`.schemes`:
    :mod:`.loop`, :mod:`.butterfly`, :mod:`.catmull_clark`), once per
    topology: a :class:`~.plan.Plan`.

@@ -2,7 +2,7 @@
 
 Building the tables is the part of subdivision shading (Alexa & Boubekeur
 2008) that depends only on the connectivity and the scheme: a :class:`Plan`
-makes the input manifold (:mod:`.cleanup`), refines it level by level with
+checks the input (:mod:`.cleanup`), refines it level by level with
 the scheme (:mod:`.schemes`), and, with sharp edges, refines the mesh cut
 along them for the normals (:mod:`.sharp`).  It also carries the blend
 weights to the finest level (:func:`carry_blend_weights`, paper §4.2), which
@@ -28,9 +28,10 @@ class Plan:
     positions, normals and blend weights through it.  A deforming mesh (same
     faces, new positions every frame) builds its plan once.
 
-    The input faces are first made manifold (:func:`.cleanup.clean`: merged
-    repeated corners, dropped degenerate and duplicate faces, cuts at
-    non-manifold edges and vertices); ``cleaned.warnings`` says what changed.
+    The input faces are taken as Blender's modifier takes them
+    (:func:`.cleanup.clean`: faces of fewer than three corners dropped,
+    non-manifold edges and vertices kept connected as creases and corners);
+    ``cleaned.warnings`` says what was found.
 
     Parameters
     ----------
@@ -54,9 +55,12 @@ class Plan:
     key : tuple
         :func:`plan_key` of the settings it was built for.
     cleaned : Cleaned
-        The manifold input (:func:`.cleanup.clean`), with its warnings.
+        The checked input (:func:`.cleanup.clean`), with its warnings.
     base : Topology
         Connectivity of the cleaned input (level 0).
+    base_vertex_sharpness : (V,) float or None
+        The vertex sharpness of ``base`` (creases, non-manifold corners),
+        None without either.
     levels : list of Refinement
         One per level, with its stencil tables.
     face_origin : (F',) int
@@ -88,8 +92,10 @@ class Plan:
             self.input_face_offsets = np.array(face_offsets, dtype=INDEX)
             self.cleaned = clean(n_verts, corner_verts, face_offsets)
             c = self.cleaned
-            self.base = Topology(c.n_verts, c.corner_verts, c.face_offsets, c.edge_groups)
-            es, vs = crease_sharpness(self.base, c.vertex_origin, self.input_creases)
+            self.base = c.topology
+            es, vs = crease_sharpness(self.base, c.vertex_origin, self.input_creases,
+                                      two_edge_vertices=settings.scheme == "CATMULL_CLARK")
+            self.base_vertex_sharpness = vs  # the normals' cut mesh takes it (sharp.py)
         self.levels = refine_all(self.base, settings.scheme, settings.levels,
                                  settings.boundary_smooth, es, vs, clock)
         origin = (np.arange(self.base.n_faces, dtype=INDEX) if c.face_origin is None

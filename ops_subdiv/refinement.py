@@ -24,7 +24,7 @@ from functools import cached_property
 import numpy as np
 
 from .errors import SubdivisionError, first_indices
-from .stencils import StencilBuilder, StencilTable
+from .stencils import StencilBuilder, StencilTable, kept
 from .topology import INDEX, Topology
 
 
@@ -197,13 +197,18 @@ def face_corner_pairs(topo, first=0, skip_end=0):
     return c, d, m
 
 
-def _half(topo, edge, vert):
+def _half(topo, edge, vert, end=False):
     """Child edge index of the half of parent ``edge`` that ends at ``vert``.
 
     Parent edge ``e`` = (a, b) splits into child edges ``2e`` = (a, mid) and
-    ``2e + 1`` = (b, mid).
+    ``2e + 1`` = (b, mid).  A degenerate edge (a, a) has both halves at a:
+    the half a half-edge leaves by is ``2e``, the one it ends by (``end``)
+    ``2e + 1``.
     """
-    return 2 * edge + (vert != topo.edges[edge, 0])
+    other = vert != topo.edges[edge, 0]
+    if end:
+        other |= topo.edges[edge, 0] == topo.edges[edge, 1]
+    return 2 * edge + other
 
 
 def _halves(topo):
@@ -220,19 +225,25 @@ def _half_edge_corners(topo, start_child, end_child):
 
     Each parent half-edge ``h`` (a -> b) becomes two child half-edges: from a
     to the midpoint (child corner ``start_child[h]``) and from the midpoint
-    to b (child corner ``end_child[h]``).
+    to b (child corner ``end_child[h]``).  The halves of an edge without a
+    twin (boundary or non-manifold) keep only its first half-edge's corners,
+    and no twin either.
 
     Returns
     -------
     (2E, 2) int
-        The child corners of every half, -1 where a half is a boundary.
+        The child corners of every half, -1 where a half has no twin.
     """
     h = np.arange(topo.n_corners, dtype=INDEX)
     e = topo.corner_edge
-    col = (h != topo.edge_corners[e, 0]).astype(INDEX)
+    ec = topo.edge_corners
+    col = (h != ec[e, 0]).astype(INDEX)
+    stored = (h == ec[e, 0]) | (h == ec[e, 1])
+    h, e, col = kept(stored, h, e, col)
+    start_child, end_child = kept(stored, start_child, end_child)
     out = np.full((2 * topo.n_edges, 2), -1, dtype=INDEX)
-    out[_half(topo, e, topo.corner_verts), col] = start_child
-    out[_half(topo, e, topo.corner_verts[topo.corner_next]), col] = end_child
+    out[_half(topo, e, topo.corner_verts[h]), col] = start_child
+    out[_half(topo, e, topo.corner_verts[topo.corner_next[h]], end=True), col] = end_child
     return out
 
 
@@ -318,7 +329,7 @@ def triangle_split(topo):
     cedge = np.empty((f, 4, 3), dtype=INDEX)
     cedge[:, :3, 0] = _half(topo, edge3, verts3)
     cedge[:, :3, 1] = e2 + c
-    cedge[:, :3, 2] = _half(topo, prev_edge3, verts3)
+    cedge[:, :3, 2] = _half(topo, prev_edge3, verts3, end=True)
     cedge[:, 3, :] = e2 + nxt.reshape(f, 3)
     # inner edge 2E + c joins the midpoints of c's two edges
     inner = np.empty((topo.n_corners, 2), dtype=INDEX)
@@ -337,7 +348,8 @@ def triangle_split(topo):
                                 inner_corners]),
                 np.concatenate([topo.valence, 2 + 2 * efc]),
                 np.concatenate([topo.vert_face_count, 3 * efc]),
-                np.concatenate([topo.boundary_vert, topo.boundary_edge]))
+                np.concatenate([topo.boundary_vert, topo.boundary_edge]),
+                np.concatenate([np.repeat(efc, 2), np.full(topo.n_corners, 2, dtype=INDEX)]))
 
     child_topo = Topology.from_parts(
         n_verts=v + topo.n_edges, corner_verts=cverts, face_size=3,
@@ -390,7 +402,7 @@ def quad_split(topo):
     cedge[:, 0] = _half(topo, ce, topo.corner_verts)
     cedge[:, 1] = 2 * e + c
     cedge[:, 2] = 2 * e + prev
-    cedge[:, 3] = _half(topo, ce[prev], topo.corner_verts)
+    cedge[:, 3] = _half(topo, ce[prev], topo.corner_verts, end=True)
     # inner edge 2E + c joins the face point to the midpoint of c's edge
     inner = np.stack([v + ce, v + e + topo.corner_face], axis=1)
 
@@ -401,7 +413,8 @@ def quad_split(topo):
                 np.concatenate([topo.valence, 2 + efc, topo.face_sizes]),
                 np.concatenate([topo.vert_face_count, 2 * efc, topo.face_sizes]),
                 np.concatenate([topo.boundary_vert, topo.boundary_edge,
-                                np.zeros(f, dtype=bool)]))
+                                np.zeros(f, dtype=bool)]),
+                np.concatenate([np.repeat(efc, 2), np.full(n, 2, dtype=INDEX)]))
 
     child_topo = Topology.from_parts(
         n_verts=v + e + f, corner_verts=child.ravel(), face_size=4,

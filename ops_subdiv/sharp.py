@@ -82,8 +82,10 @@ class CutMesh:
         if origin is None:
             origin = np.arange(base.n_verts, dtype=INDEX)
         self.base = Topology(origin.size, cv, base.face_offsets)
+        whole_vs = plan.base_vertex_sharpness
         es, vs = crease_sharpness(self.base, _compose(plan.cleaned.vertex_origin, origin),
-                                  plan.input_creases)
+                                  plan.input_creases,
+                                  vertex_sharpness=None if whole_vs is None else whole_vs[origin])
         self.levels = refine_all(self.base, settings.scheme, settings.levels,
                                  settings.boundary_smooth, es, vs, clock)
         self.to_plain = [origin]

@@ -9,6 +9,15 @@ over elements.
 
 Half-edge convention: corner ``c`` stands for the directed edge from
 ``corner_verts[c]`` to ``corner_verts[corner_next[c]]`` inside its face.
+
+Any polygon soup is accepted, as Blender's Subdivision Surface modifier (through
+OpenSubdiv) accepts it: an edge is every distinct vertex pair (a degenerate pair
+``(v, v)`` included), and an edge that is not *manifold* -- shared by more than
+two faces, by two faces that run through it the same way, twice by one face, or
+degenerate -- gets no twin, like a boundary edge.  The schemes refine both as
+boundaries (infinitely sharp), and non-manifold vertices are made corners
+(:func:`.creases.crease_sharpness`): OpenSubdiv's rules
+(``Far::TopologyRefinerFactory``, ``Vtr::Level::completeTopologyFromFaceVertices``).
 """
 
 from functools import cached_property
@@ -44,6 +53,53 @@ def group_sorted(keys):
     group = np.empty(keys.size, dtype=INDEX)
     group[order] = np.cumsum(first) - 1
     return order, np.flatnonzero(first), group
+
+
+def corner_fans(corner_verts, corner_next, corner_twin, cut=None):
+    """The fan of every corner: corners at one vertex joined through twinned edges.
+
+    Corner ``c`` (at ``v``) and the corner at ``v`` after its twin half-edge
+    share an edge; the fans are found by propagating the smallest corner
+    index through these links (with pointer jumping), all vectorized.
+
+    Parameters
+    ----------
+    corner_verts, corner_next, corner_twin : (C,) int
+        As :class:`Topology` has them (``corner_twin`` -1 where there is no twin).
+    cut : (C,) bool, optional
+        Half-edges (by their first corner) that separate fans even where the
+        edge has a twin; an edge is cut if either of its half-edges is marked.
+
+    Returns
+    -------
+    (C,) int
+        Every corner's fan, named by the fan's smallest corner: corners at
+        the same vertex with the same value lie in one fan.
+    """
+    twin = corner_twin
+    if cut is not None:
+        joined = twin >= 0
+        blocked = joined & (cut | cut[np.where(joined, twin, 0)])
+        twin = np.where(blocked, -1, twin)
+    c = np.flatnonzero(twin >= 0)
+    d = corner_next[twin[c]]
+    fan = np.arange(corner_verts.size, dtype=INDEX)
+    while True:
+        before = fan.copy()
+        np.minimum.at(fan, c, fan[d])
+        np.minimum.at(fan, d, fan[c])
+        fan = fan[fan]
+        if np.array_equal(fan, before):
+            return fan
+
+
+def several_fans(n_verts, corner_verts, fan):
+    """(V,) bool: vertices whose corners lie in more than one fan."""
+    smallest = np.full(n_verts, corner_verts.size, dtype=INDEX)
+    np.minimum.at(smallest, corner_verts, fan)
+    out = np.zeros(n_verts, dtype=bool)
+    out[corner_verts[smallest[corner_verts] != fan]] = True
+    return out
 
 
 def check_arrays(n_verts, corner_verts, face_offsets):
@@ -89,30 +145,41 @@ class Topology:
     corner_next, corner_prev : (C,) int
         Next / previous corner in the same face.
     edges : (E, 2) int
-        Unique undirected edges, each row sorted (``edges[:, 0] < edges[:, 1]``);
+        Unique undirected edges, each row sorted (``edges[:, 0] <= edges[:, 1]``;
+        equal for a degenerate edge, the pair of a face's repeated corner);
         rows are in lexicographic order for a mesh built from arrays, in the
         refinement's own order for a refined level (:meth:`from_parts`).
     corner_edge : (C,) int
         Edge of the half-edge that starts at each corner.
     edge_face_count : (E,) int
-        1 for a boundary edge, 2 for an interior edge.
+        Number of half-edges (face corners) on each edge: 1 on a boundary, 2
+        inside, more on a non-manifold edge.
     edge_corners : (E, 2) int
-        The half-edges (corners) of each edge; the second is -1 on a boundary.
+        The half-edges (corners) of each edge; the second is -1 where the
+        edge has no twin (a boundary or a non-manifold edge).
     corner_twin : (C,) int
-        The opposite half-edge in the neighbouring face, -1 on a boundary.
+        The opposite half-edge in the neighbouring face, -1 where there is none.
     boundary_edge : (E,) bool
+        Edges without a twin: boundary edges and non-manifold edges, both
+        refined as boundaries (infinitely sharp).
+    nonmanifold_edge : (E,) bool
+        Edges shared by more than two faces, by two faces that run through
+        them the same way, twice by one face, or degenerate.
+    nonmanifold_vert : (V,) bool
+        Vertices on a non-manifold edge, used twice by one face, or where
+        several fans of faces meet (computed on first use, as are
+        :attr:`repeating_face` and :attr:`sorted_face_rows`).
     boundary_vert : (V,) bool
+        Vertices on an edge without a twin.
     valence : (V,) int
-        Number of edges at each vertex.
+        Number of edges at each vertex (a degenerate edge counts twice).
     vert_face_count : (V,) int
         Number of face corners at each vertex.
 
     Raises
     ------
     SubdivisionError
-        On malformed arrays, faces with fewer than 3 corners or a repeated
-        vertex, edges shared by more than two faces, neighbouring faces with
-        opposite winding, and boundary vertices where two boundaries touch.
+        On malformed arrays and faces with fewer than 3 corners.
     """
 
     def __init__(self, n_verts, corner_verts, face_offsets, edge_groups=None):
@@ -152,40 +219,22 @@ class Topology:
     def _build_edges(self, groups=None):
         a = self.corner_verts
         b = a[self.corner_next]
-        repeated = a == b
-        if repeated.any():
-            faces = np.unique(self.corner_face[repeated])
-            raise SubdivisionError(
-                f"{faces.size} face(s) use the same vertex twice in a row "
-                f"(faces {first_indices(faces)})")
         lo, hi = np.minimum(a, b), np.maximum(a, b)
         if groups is None:
             groups = group_sorted(lo * max(self.n_verts, 1) + hi)
         order, starts, corner_edge = groups
         count = np.diff(np.append(starts, order.size))
-        edges = np.stack([lo[order[starts]], hi[order[starts]]], axis=1)
-
-        over = count > 2
-        if over.any():
-            e = edges[over][:3]
-            where = "; ".join(f"{u}-{v}" for u, v in e)
-            raise SubdivisionError(
-                f"non-manifold mesh: {int(over.sum())} edge(s) are shared by more than "
-                f"two faces (vertex pairs {where}{', ...' if over.sum() > 3 else ''})")
-
+        first = order[starts]
+        edges = np.stack([lo[first], hi[first]], axis=1)
+        # a manifold edge: two half-edges running opposite ways in two faces
+        second = order[np.minimum(starts + 1, order.size - 1)]
+        face = self.corner_face
+        twinned = ((count == 2) & (a[first] == b[second]) & (face[first] != face[second])
+                   & (edges[:, 0] != edges[:, 1]))
         edge_corners = np.full((edges.shape[0], 2), -1, dtype=INDEX)
-        edge_corners[:, 0] = order[starts]
-        inner = count == 2
-        edge_corners[inner, 1] = order[starts[inner] + 1]
-        c0, c1 = edge_corners[inner, 0], edge_corners[inner, 1]
-        same_way = a[c0] == a[c1]
-        if same_way.any():
-            e = edges[inner][same_way][:3]
-            where = "; ".join(f"{u}-{v}" for u, v in e)
-            raise SubdivisionError(
-                f"inconsistent winding: {int(same_way.sum())} edge(s) join faces whose "
-                f"normals point opposite ways (vertex pairs {where}"
-                f"{', ...' if same_way.sum() > 3 else ''}); recalculate normals first")
+        edge_corners[:, 0] = first
+        edge_corners[twinned, 1] = second[twinned]
+        c0, c1 = first[twinned], second[twinned]
         twin = np.full(self.n_corners, -1, dtype=INDEX)
         twin[c0], twin[c1] = c1, c0
 
@@ -194,34 +243,30 @@ class Topology:
         self.edge_face_count = count
         self.edge_corners = edge_corners
         self.corner_twin = twin
-        self.boundary_edge = count == 1
+        self.boundary_edge = ~twinned
+        self.nonmanifold_edge = ~twinned & ((count > 1) | (edges[:, 0] == edges[:, 1]))
 
     def _build_vertex_counts(self):
         v = self.n_verts
         self.valence = np.bincount(self.edges.ravel(), minlength=v)
         self.vert_face_count = np.bincount(self.corner_verts, minlength=v)
-        bnd = self.edges[self.boundary_edge].ravel()
-        bcount = np.bincount(bnd, minlength=v)
-        pinched = bcount > 2
-        if pinched.any():
-            raise SubdivisionError(
-                f"non-manifold mesh: {int(pinched.sum())} vertex(es) join more than one "
-                f"boundary (vertices {first_indices(pinched)})")
-        self.boundary_vert = bcount > 0
+        self.boundary_vert = np.bincount(self.edges[self.boundary_edge].ravel(),
+                                         minlength=v) > 0
 
     @classmethod
     def from_parts(cls, n_verts, corner_verts, face_size, edges, corner_edge, derive):
         """A topology whose edges are already known (a refined level).
 
-        No sorting and no checks: the caller guarantees a consistent,
-        manifold, consistently oriented mesh whose faces all have
-        ``face_size`` corners.  Edge rows are sorted pairs but need not be in
-        lexicographic order.
+        No sorting and no checks: the caller guarantees a consistent mesh
+        whose faces all have ``face_size`` corners.  Edge rows are sorted
+        pairs but need not be in lexicographic order (nor unique: the halves
+        of a degenerate edge join the same two vertices).
 
         ``derive()`` returns ``(edge_corners, valence, vert_face_count,
-        boundary_vert)``; it is called on first use of any of them, which a
-        level that is refined further needs and the finest level mostly does
-        not (one array of two corners per edge is as large as the edges).
+        boundary_vert, edge_face_count)``; it is called on first use of any
+        of them, which a level that is refined further needs and the finest
+        level mostly does not (one array of two corners per edge is as large
+        as the edges).
         """
         self = cls.__new__(cls)
         self.n_verts = int(n_verts)
@@ -253,6 +298,10 @@ class Topology:
         return self._derived[2]
 
     @cached_property
+    def edge_face_count(self):
+        return self._derived[4]
+
+    @cached_property
     def boundary_vert(self):
         return self._derived[3]
 
@@ -277,10 +326,6 @@ class Topology:
         return self._links[1]
 
     @cached_property
-    def edge_face_count(self):
-        return 1 + (self.edge_corners[:, 1] >= 0)
-
-    @cached_property
     def boundary_edge(self):
         return self.edge_corners[:, 1] < 0
 
@@ -292,6 +337,51 @@ class Topology:
         twin[ec[inner, 0]] = ec[inner, 1]
         twin[ec[inner, 1]] = ec[inner, 0]
         return twin
+
+    @cached_property
+    def nonmanifold_edge(self):
+        return ((self.edge_corners[:, 1] < 0)
+                & ((self.edge_face_count > 1) | (self.edges[:, 0] == self.edges[:, 1])))
+
+    @cached_property
+    def nonmanifold_vert(self):
+        cv = self.corner_verts
+        out = several_fans(self.n_verts, cv, corner_fans(cv, self.corner_next, self.corner_twin))
+        out[self.edges[self.nonmanifold_edge].ravel()] = True
+        # a vertex used twice by one face (a figure-eight polygon)
+        faces = np.flatnonzero(self.repeating_face)
+        if faces.size:
+            in_face = np.repeat(self.repeating_face, self.face_sizes)
+            order, starts, _ = group_sorted(self.corner_face[in_face] * max(self.n_verts, 1)
+                                            + cv[in_face])
+            twice = np.diff(np.append(starts, order.size)) > 1
+            out[cv[in_face][order[starts[twice]]]] = True
+        return out
+
+    @cached_property
+    def sorted_face_rows(self):
+        """The faces of each size with their vertices sorted.
+
+        Returns
+        -------
+        list of (faces (k,) int, rows (k, m) int)
+            One entry per face size ``m``.
+        """
+        out = []
+        for m in np.unique(self.face_sizes):
+            faces = np.flatnonzero(self.face_sizes == m)
+            rows = np.sort(self.corner_verts[self.face_offsets[faces][:, None] + np.arange(m)],
+                           axis=1)
+            out.append((faces, rows))
+        return out
+
+    @cached_property
+    def repeating_face(self):
+        """(F,) bool: faces that use some vertex more than once."""
+        out = np.zeros(self.n_faces, dtype=bool)
+        for faces, rows in self.sorted_face_rows:
+            out[faces] = np.any(rows[:, 1:] == rows[:, :-1], axis=1)
+        return out
 
     # -- derived quantities -----------------------------------------------
     @property

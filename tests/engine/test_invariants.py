@@ -81,23 +81,34 @@ def pieces_alone(p, cv, fo, **settings):
     return np.concatenate(out)
 
 
-def test_non_manifold_edge_is_cut_and_each_piece_subdivided_alone():
-    p, cv, fo = read_obj("nonmanifold_edge.obj")  # three quads on one edge
+def test_a_non_manifold_edge_stays_connected_as_a_sharp_crease():
+    # Blender's modifier (OpenSubdiv): an edge of three faces is infinitely sharp,
+    # its edge point is the midpoint, and the three faces share it
+    p, cv, fo = read_obj("nonmanifold_edge.obj")  # three quads on edge 3-5 (0-based)
     r = subdivide(p, cv, fo, levels=2)
     assert any("1 edge(s) shared by more than two faces" in w for w in r.warnings)
+    first = r.levels[0].topology
+    assert r.positions.shape[0] == first.n_verts + first.n_edges + first.n_faces  # V + E + F
+    # the edge's ends are non-manifold vertices: corners that stay
+    assert np.array_equal(r.positions[[3, 5]], p[[3, 5]])
+    # the edge's children stay one chain, on the straight edge
+    on_edge = np.all(np.abs(r.positions[:, :2] - p[3, :2]) < 1e-12, axis=1)
+    assert on_edge.sum() == 5  # the two ends and three points between them
     alone = pieces_alone(p, cv, fo, levels=2)
-    assert r.positions.shape == alone.shape
-    assert nearest_distances(r.positions, alone).max() < 1e-12
-    assert nearest_distances(alone, r.positions).max() < 1e-12
+    assert nearest_distances(alone, r.positions).max() > 0.01  # not three separate pieces
 
 
-def test_inconsistent_winding_is_cut_with_a_warning():
+def test_inconsistent_winding_is_kept_connected_as_a_crease_with_a_warning():
     p, cv, fo = quad_grid(2, 1)
     cv = cv.copy()
     cv[4:8] = cv[4:8][::-1]
     r = subdivide(p, cv, fo, levels=1)
     assert any("1 edge(s) between faces of opposite winding" in w for w in r.warnings)
-    assert nearest_distances(r.positions, pieces_alone(p, cv, fo, levels=1)).max() < 1e-12
+    assert r.positions.shape[0] == 6 + 7 + 2  # connected along the flipped edge
+    # the flipped edge (1-4) is a crease whose ends are corners: its points stay on it
+    assert np.array_equal(r.positions[[1, 4]], p[[1, 4]])
+    mid = 0.5 * (p[1] + p[4])
+    assert np.min(np.linalg.norm(r.positions - mid, axis=1)) < 1e-12
 
 
 def test_non_finite_positions_are_refused_naming_the_vertices():

@@ -75,36 +75,40 @@ def test_zero_area_and_collinear_faces_give_finite_normals(scheme):
     assert np.allclose(np.linalg.norm(r.normals, axis=1), 1)
 
 
-def test_faces_of_one_repeated_vertex_are_dropped_with_a_warning():
+def test_a_face_of_one_repeated_vertex_is_kept_like_blender_with_a_warning():
+    # Blender's modifier keeps a face (3, 3, 3): three quads that all sit on vertex 3
     p, cv, fo = quad_grid(2, 1)
     cv = np.concatenate([cv, [3, 3, 3]])
     fo = np.append(fo, cv.size)
     r = subdivide(p, cv, fo, levels=1)
-    assert any("dropped 1 face(s) with fewer than 3 distinct corners (faces 2)" in w
-               for w in r.warnings)
-    assert r.n_faces == 8
+    assert any("1 face(s) use a vertex more than once (faces 2)" in w for w in r.warnings)
+    assert r.n_faces == 8 + 3
+    corner_face = np.repeat(np.arange(r.n_faces), np.diff(r.face_offsets))
+    assert np.all(r.positions[r.corner_verts[r.face_origin[corner_face] == 2]] == p[3])
+    assert r.positions.shape[0] == 6 + (7 + 1) + 3  # the degenerate edge (3, 3) is an edge
 
 
-def test_repeated_corners_are_merged_and_the_uvs_follow():
+def test_repeated_corners_make_a_degenerate_face_as_in_blender():
     p, cv, fo = quad_grid(1, 1)
-    cv = np.array([0, 1, 1, 3, 2])  # corner 2 repeats vertex 1
+    cv = np.array([0, 1, 1, 3, 2])  # corner 2 repeats vertex 1: a degenerate pentagon
     fo = np.array([0, 5])
     uv = np.arange(10, dtype=float).reshape(5, 2)
     r = subdivide(p, cv, fo, levels=1)
-    assert any("merged repeated vertices in 1 face(s)" in w for w in r.warnings)
-    plain = subdivide(p, [0, 1, 3, 2], [0, 4], levels=1)
-    assert np.allclose(r.positions, plain.positions)
-    kept_uv = uv[[0, 2, 3, 4]]  # the run 1, 1 keeps its last corner
-    assert np.allclose(r.interpolate_corners(uv), plain.interpolate_corners(kept_uv))
+    assert any("1 face(s) use a vertex more than once (faces 0)" in w for w in r.warnings)
+    assert r.n_faces == 5  # one quad per corner, the repeated one included
+    # the face point is the mean of the five corners; vertex 1 stays (a corner)
+    assert np.allclose(r.positions[-1], p[cv].mean(axis=0))
+    assert np.array_equal(r.positions[1], p[1])
+    assert np.all(np.isfinite(r.interpolate_corners(uv)))
 
 
-def test_duplicate_faces_are_dropped_with_a_warning():
+def test_duplicate_faces_are_kept_with_a_warning():
     p, cv, fo = quad_grid(2, 1)
     cv = np.concatenate([cv, cv[4:8][[1, 2, 3, 0]]])
     fo = np.append(fo, cv.size)
     r = subdivide(p, cv, fo, levels=1)
-    assert any("dropped 1 duplicate face(s) (faces 2)" in w for w in r.warnings)
-    assert np.array_equal(np.unique(r.face_origin), [0, 1])
+    assert any("1 duplicate face(s) (faces 2)" in w for w in r.warnings)
+    assert np.array_equal(np.unique(r.face_origin), [0, 1, 2])
 
 
 @pytest.mark.parametrize("m, n", [(3, 50), (4, 30), (5, 2**31 + 7)])
@@ -120,14 +124,14 @@ def test_repeated_rows_are_those_numpy_unique_does_not_keep(m, n):
     assert np.array_equal(_repeated_rows(rows, n), want)
 
 
-def test_a_bowtie_vertex_is_split_and_the_copies_stay_together():
+@pytest.mark.parametrize("boundary_smooth", ["ALL", "PRESERVE_CORNERS"])
+def test_a_bowtie_vertex_stays_one_vertex_fixed_like_a_corner(boundary_smooth):
     p, cv, fo = read_obj("nonmanifold_vertex.obj")
-    r = subdivide(p, cv, fo, levels=1, boundary_smooth="PRESERVE_CORNERS")
-    assert any("vertex(es) where separate fans of faces meet were split (vertices 3)" in w
+    r = subdivide(p, cv, fo, levels=1, boundary_smooth=boundary_smooth)
+    assert any("1 vertex(es) where it is not manifold kept in place as corners (vertices 3)" in w
                for w in r.warnings)
-    assert r.positions.shape[0] == 2 * 9
-    copy = p.shape[0]  # the copy of vertex 3 comes right after the input vertices
-    assert np.array_equal(r.positions[3], r.positions[copy])
+    assert r.positions.shape[0] == 7 + 8 + 2  # V + E + F: one mesh, no copies
+    assert np.array_equal(r.positions[3], p[3])
 
 
 def test_touching_holes_subdivide_with_one_warning():
@@ -139,4 +143,7 @@ def test_touching_holes_subdivide_with_one_warning():
 
 def test_a_mesh_with_no_usable_face_is_refused():
     with pytest.raises(SubdivisionError, match="the mesh has no faces to subdivide"):
-        subdivide(np.zeros((3, 3)), [0, 0, 0], [0, 3])
+        subdivide(np.zeros((3, 3)), [0, 1], [0, 2])
+    # a face of one repeated vertex is a face (Blender keeps it): it stays on its vertex
+    r = subdivide(np.ones((3, 3)), [0, 0, 0], [0, 3], levels=1)
+    assert r.n_faces == 3 and np.all(r.positions[:2] == 1.0)

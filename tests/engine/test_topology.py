@@ -98,17 +98,18 @@ def test_face_corner_pairs_of_a_quad_mesh_match_the_general_rule():
             np.testing.assert_array_equal(got, want[keep])
 
 
-@pytest.mark.parametrize("name, copies", [
+@pytest.mark.parametrize("name, nonmanifold", [
     ("hexaSphere.obj", False), ("mixedFaring.obj", False), ("hand_lowres.obj", False),
     ("grid_holes.obj", True), ("nonmanifold_vertex.obj", True), ("nonmanifold_edge.obj", True)])
-def test_the_clean_up_s_edge_grouping_gives_the_same_topology_as_sorting_anew(name, copies):
+def test_the_clean_up_keeps_every_vertex_and_gives_the_topology_of_its_faces(name, nonmanifold):
+    # Blender's modifier keeps non-manifold meshes connected: no vertex is copied
+    # (the clean-up used to cut them into manifold pieces)
     from ops_subdiv.cleanup import clean
     p, cv, fo = read_obj(name)
     c = clean(len(p), cv, fo)
-    assert (c.vertex_origin is not None) == copies
-    # with copied vertices the keys changed, so there is nothing to reuse
-    assert (c.edge_groups is None) == copies
-    reused = Topology(c.n_verts, c.corner_verts, c.face_offsets, c.edge_groups)
+    assert c.vertex_origin is None and c.n_verts == len(p)
+    assert np.array_equal(c.corner_verts, cv)
+    assert c.topology.nonmanifold_vert.any() == nonmanifold
     fresh = Topology(c.n_verts, c.corner_verts, c.face_offsets)
     for name_ in ("edges", "corner_edge", "edge_corners", "corner_twin", "valence"):
-        assert np.array_equal(getattr(reused, name_), getattr(fresh, name_))
+        assert np.array_equal(getattr(c.topology, name_), getattr(fresh, name_))
