@@ -551,12 +551,13 @@ def test_no_mesh_selected_fails_poll(addon):
         run()
 
 
-def test_non_manifold_mesh_is_cut_and_subdivided_with_a_warning(addon, capfd):
+def test_non_manifold_mesh_is_kept_connected_with_a_warning(addon, capfd):
     obj = add_mesh_object("Fan", *fan_of_three_faces())
     assert run(levels=1) == {'FINISHED'}
-    assert "non-manifold mesh cut into manifold pieces" in capfd.readouterr().out
-    # three separate triangles: 3 x (3 corners + 3 edges + 1 face point) vertices
-    assert len(obj.data.vertices) == 21 and len(obj.data.polygons) == 9
+    assert "non-manifold mesh kept connected" in capfd.readouterr().out
+    # as Blender's modifier: one mesh, 5 corners + 7 edges + 3 face points (it
+    # used to be cut into three separate triangles, 21 vertices)
+    assert len(obj.data.vertices) == 15 and len(obj.data.polygons) == 9
 
 
 def nan_mesh():

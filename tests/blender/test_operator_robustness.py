@@ -38,9 +38,9 @@ def corner_normals(mesh):
 
 
 CASES = {
-    "bowtie vertex": (lambda: from_file("nonmanifold_vertex.obj"), "non-manifold mesh cut"),
+    "bowtie vertex": (lambda: from_file("nonmanifold_vertex.obj"), "non-manifold mesh kept"),
     "flipped winding": (lambda: from_file("nonoriented_edge.obj"), "opposite winding"),
-    "touching holes": (lambda: from_file("grid_holes.obj"), "non-manifold mesh cut"),
+    "touching holes": (lambda: from_file("grid_holes.obj"), "non-manifold mesh kept"),
     "edge with three faces": (lambda: from_file("nonmanifold_edge.obj"), "more than two faces"),
     "duplicate face": (lambda: add_mesh_object("dup", [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)],
                                            [(0, 1, 2), (0, 2, 3), (1, 2, 0)]), "duplicate face"),
