@@ -112,13 +112,19 @@ def handler_snapshot():
 
 
 def draw_funcs_snapshot():
-    """Functions appended to menus, headers and panels (``Menu.append`` etc.)."""
+    """Functions appended to menus, headers and panels (``Menu.append`` etc.).
+
+    The first ``append`` to a menu makes Blender keep the menu's own ``draw`` in
+    that list too; it is left out, so only functions added by someone count.
+    """
     snapshot = {}
     for name in dir(bpy.types):
         cls = getattr(bpy.types, name, None)
         funcs = getattr(getattr(cls, "draw", None), "_draw_funcs", None)
-        if funcs:
-            snapshot[name] = sorted(getattr(f, "__qualname__", repr(f)) for f in funcs)
+        added = sorted(getattr(f, "__qualname__", repr(f)) for f in funcs or ()
+                       if getattr(f, "__qualname__", None) != f"{name}.draw")
+        if added:
+            snapshot[name] = added
     return snapshot
 
 
