@@ -134,8 +134,8 @@ VISUALIZE_ITEMS = (
 SETTING_NAMES = (
     "scheme", "levels", "normal_level", "normal_weighting", "averaging",
     "spherical_tolerance", "spherical_iterations", "blend_source", "blend_attribute",
-    "blend_interpolation", "blend_factor", "boundary_smooth", "uv_smooth", "use_creases",
-    "use_sharp_edges", "geometry", "store_blend_weights", "visualize",
+    "blend_interpolation", "blend_factor", "use_limit_surface", "boundary_smooth", "uv_smooth",
+    "use_creases", "use_sharp_edges", "geometry", "store_blend_weights", "visualize",
 )
 
 for _setting in _CHOICE_TEXT:  # fail at import, not in a menu, if they drift apart

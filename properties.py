@@ -163,6 +163,17 @@ class SettingsMixin:
         options=_OPTIONS,
         update=_setting_changed,
     )
+    use_limit_surface: BoolProperty(
+        name="Use Limit Surface",
+        description=(
+            "Place vertices on the limit surface and shade with the limit of the "
+            "subdivided normals, as the Subdivision Surface modifier's option of that name "
+            "(Catmull-Clark and Loop; Butterfly surfaces already pass through their vertices)"
+        ),
+        default=True,
+        options=_OPTIONS,
+        update=_setting_changed,
+    )
     boundary_smooth: EnumProperty(
         name="Boundary Smooth",
         description="Controls how open boundaries are smoothed (Catmull-Clark only)",

@@ -49,6 +49,13 @@ class Settings:
     blend_factor : float
         ``f`` in ``n = normalize(n_surf + f * b * (n_sub - n_surf))``: 1 gives
         subdivision shading, 0 surface normals, < 0 exaggerated shading (Fig. 6).
+    use_limit_surface : bool
+        Move the finest level's vertices to their points on the limit surface
+        (Catmull-Clark and Loop; Butterfly interpolates, so nothing changes),
+        take the subdivided normals to their limit with the same masks, and
+        blend with the exact limit normals (:mod:`.limit`).  True by default,
+        as in Blender's Subdivision Surface modifier; False gives the level's
+        refinement, as the modifier does with its option off.
     boundary_smooth : {'ALL', 'PRESERVE_CORNERS'}
         Catmull-Clark boundary corners smoothed, or kept in place.
     geometry : {'SMOOTH', 'FLAT'}
@@ -66,6 +73,7 @@ class Settings:
     blend_source: str = "ALL"
     blend_interpolation: str = "LINEAR"
     blend_factor: float = 1.0
+    use_limit_surface: bool = True
     boundary_smooth: str = "ALL"
     geometry: str = "SMOOTH"
 
@@ -78,6 +86,9 @@ class Settings:
         for name in ("levels", "normal_level", "spherical_iterations"):
             if not isinstance(getattr(self, name), int) or isinstance(getattr(self, name), bool):
                 raise SubdivisionError(f"{name} must be an integer; got {getattr(self, name)!r}")
+        if not isinstance(self.use_limit_surface, bool):
+            raise SubdivisionError(
+                f"use_limit_surface must be True or False; got {self.use_limit_surface!r}")
         if self.levels < 1:
             raise SubdivisionError(f"levels must be at least 1; got {self.levels}")
         if not 0 <= self.normal_level <= self.levels:
