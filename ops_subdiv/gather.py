@@ -1,0 +1,336 @@
+"""A plan's tables laid out for a data-parallel evaluator (Blender's Geometry Nodes).
+
+A deforming cage is subdivided every frame: only the positions (and so the
+normals) change, the tables of the plan (:class:`.plan.Plan`) stay.  An
+evaluator that gathers fast but sums by group slowly -- Geometry Nodes'
+*Sample Index* against its *Accumulate Field* -- wants each table as rows of
+equal width: row ``r`` is ``sum(w[j, r] * x[c[j, r]] for j < width)``, every
+slot ``j`` one gather.  :class:`GatherProgram` lays every level's table out
+like that on one array of **rows** (one row per vertex of every level), the
+rows of a level sorted by their number of entries into **blocks** of one
+width, so hardly any slot is padding.
+
+The program keeps what the pipeline (:func:`.pipeline.evaluate`) does: the
+positions go through the scheme's tables (or the linear ones for
+``geometry='FLAT'``); the base normals come from the mesh of level
+``normal_level`` and go through every further level's table, normalized
+after each level (a single composed table normalized once is off by up to
+3.5 degrees at p99 on coarse cages, so the levels stay apart); with sharp
+edges they live on the mesh cut along them (:mod:`.sharp`), one row per fan.
+:meth:`GatherProgram.simulate` evaluates the program with numpy, the
+reference for any other evaluator.
+
+Not laid out (the caller keeps the rest pose or its own rules): the spherical
+average (the program averages linearly) and the fallbacks for normals that
+cancel out.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .normals import normalize
+from .topology import INDEX
+
+#: A group of rows with fewer than this share of a level's rows is padded into
+#: the next wider block instead of getting its own (fewer blocks to evaluate).
+SMALL_GROUP = 0.02
+
+
+@dataclass
+class Block:
+    """Rows ``start`` to ``stop`` (of the program's rows), each with ``width`` slots."""
+
+    start: int
+    stop: int
+    width: int
+
+
+@dataclass
+class Stage:
+    """One level's table: which rows it fills, from what.
+
+    Attributes
+    ----------
+    level : int
+        The level the stage computes (1 = the first subdivision).
+    start, stop : int
+        Its rows in the program (a level's rows are contiguous).
+    blocks : list of Block
+    source : {'CAGE', 'BASE', 'ROWS'}
+        What its slots index: the input mesh's vertices (level 1; for the
+        normals too when they share it: the base normals of the input's
+        vertices), the base mesh of the normals (see :class:`BaseNormals`),
+        or rows of the previous stage of the same quantity.
+    row_of : (n,) int
+        The program row of every vertex of the level (of its normal space
+        for normals).
+    """
+
+    level: int
+    start: int
+    stop: int
+    blocks: list
+    source: str
+    row_of: np.ndarray = field(repr=False)
+
+
+@dataclass
+class BaseNormals:
+    """Where the base normals (paper §4.1) come from.
+
+    Attributes
+    ----------
+    level : int
+        ``normal_level``: 0 is the input mesh, ``levels`` the finest mesh.
+    domain : {'POINT', 'CORNER'}
+        Vertex normals of the base mesh, or corner normals (one per fan of
+        faces between sharp edges, and per copy of a cut non-manifold vertex).
+    stored_rows : (start, stop) or None
+        For ``0 < level < levels`` when the normals share the positions'
+        rows: the base normals are first stored on the rows of the level's
+        positions (``mesh_vertex`` says which vertex of the level's mesh
+        each of those rows is); None when the first normal stage reads the
+        base mesh itself.
+    mesh_vertex : (stop - start,) int or None
+    """
+
+    level: int
+    domain: str
+    stored_rows: tuple = None
+    mesh_vertex: np.ndarray = field(default=None, repr=False)
+
+
+class GatherProgram:
+    """Every level's table as equal-width gathers, for one plan and settings.
+
+    Parameters
+    ----------
+    plan : Plan
+    settings : Settings
+        ``levels``, ``normal_level`` and ``geometry`` are read (and the plan
+        must fit them).
+
+    Attributes
+    ----------
+    n_rows : int
+        Rows of the program (the vertices of every level, twice for levels
+        whose normals need tables of their own).
+    width : int
+        Slots per row (the widest block).
+    cols : (width, n_rows) int32
+        What slot ``j`` of each row gathers (see :attr:`Stage.source`).
+    weights : (width, n_rows) float32
+        Its weight; 0 in padding slots.
+    limit : bool
+        Whether the positions and normals go through the limit masks of the
+        finest level as one more stage (``use_limit_surface``, Catmull-Clark
+        and Loop: :mod:`.limit`).
+    positions : list of Stage
+        Levels 1 to ``levels``, then the limit stage.
+    normals : list of Stage
+        Levels ``normal_level + 1`` to ``levels``, then the limit stage (empty
+        when the base normals are the finest mesh's own).  A stage may be the
+        positions' stage itself (same table, same rows): then the normals are
+        another value on the same rows.
+    base : BaseNormals
+    position_rows : (V,) int
+        The row of every vertex's position of the finest level (on the limit
+        surface with :attr:`limit`).
+    refined_rows : (V,) int
+        The row of every vertex's refined position of the finest level (before
+        the limit masks; the same as ``position_rows`` without them).
+    normal_rows : (V,) or (C,) int, or None
+        The row of the subdivided normal of every finest vertex
+        (``normal_domain`` 'POINT') or corner ('CORNER'); None when the base
+        normals are the finest mesh's own normals.
+    normal_domain : {'POINT', 'CORNER'}
+        'CORNER' with sharp edges: each side of a sharp edge has its own normal.
+    level_mesh_rows : (V_k,) int or None
+        For ``normal_level > 0`` (when there are normal stages): the row of
+        every vertex's refined position on the mesh of level ``normal_level``,
+        whose normals are the base.
+    """
+
+    def __init__(self, plan, settings):
+        if not plan.fits(settings):
+            raise ValueError("the plan was built for other scheme, levels or boundary settings")
+        self.plan = plan
+        levels, k = settings.levels, settings.normal_level
+        flat = settings.geometry == "FLAT"
+        sharp = plan.sharp is not None
+        limit = bool(getattr(settings, "use_limit_surface", False)) and bool(
+            getattr(plan, "has_limit", False))
+        self.limit = limit
+        position_tables = [level.linear if flat else level.stencil for level in plan.levels]
+        normal_tables = [plan.normal_stencil(depth) for depth in range(k, levels)]
+        if limit:  # one more table at the finest level (ops_subdiv/limit.py)
+            if not flat:  # flat positions lie on the coarse faces, their own limit
+                position_tables.append(plan.limit_stencils().position)
+            normal_tables.append(plan.normal_limit_stencil())
+        self._cols, self._weights, self._sizes, self.n_rows = [], [], [], 0
+        origin = plan.cleaned.vertex_origin
+        self.positions = []
+        for step, table in enumerate(position_tables):
+            if step == 0:
+                cols = table.cols if origin is None else origin[table.cols]
+                self.positions.append(self._stage(table, cols, 1, "CAGE"))
+            else:
+                self.positions.append(self._stage(
+                    table, self.positions[-1].row_of[table.cols], step + 1, "ROWS"))
+        # the normals share the positions' rows where their tables and inputs are the same
+        copies = origin is not None
+        domain = "CORNER" if sharp or (k == 0 and copies) else "POINT"
+        shared = (not sharp and not (k == 0 and copies)
+                  and len(normal_tables) == len(position_tables) - k
+                  and all(n is p for n, p in zip(normal_tables, position_tables[k:])))
+        self.base = BaseNormals(k, domain)
+        if normal_tables and shared and k > 0:
+            stage = self.positions[k - 1]
+            self.base = BaseNormals(k, domain, (stage.start, stage.stop),
+                                    np.argsort(stage.row_of).astype(INDEX))
+        self.normals = []
+        for step, table in enumerate(normal_tables):
+            if shared:
+                self.normals.append(self.positions[k + step])
+            elif step == 0:
+                self.normals.append(self._stage(table, self._base_index(k, domain)[table.cols],
+                                                k + 1, "BASE"))
+            else:
+                self.normals.append(self._stage(
+                    table, self.normals[-1].row_of[table.cols], k + step + 1, "ROWS"))
+        self.width = max((len(c) for c in self._cols), default=1)
+        self.cols = np.zeros((self.width, self.n_rows), dtype=np.int32)
+        self.weights = np.zeros((self.width, self.n_rows), dtype=np.float32)
+        offset = 0
+        for cols, weights, n in zip(self._cols, self._weights, self._sizes):
+            for j, (c, w) in enumerate(zip(cols, weights)):
+                self.cols[j, offset:offset + n] = c
+                self.weights[j, offset:offset + n] = w
+            offset += n
+        del self._cols, self._weights, self._sizes
+        self.position_rows = self.positions[-1].row_of
+        self.refined_rows = self.positions[levels - 1].row_of
+        self.normal_domain = domain
+        if not self.normals:
+            self.normal_rows = None
+        elif domain == "CORNER":
+            topo, _ = plan.normal_space(levels)
+            self.normal_rows = self.normals[-1].row_of[topo.corner_verts]
+        else:
+            self.normal_rows = self.normals[-1].row_of
+        self.level_mesh_rows = (self.positions[k - 1].row_of if self.normals and k > 0
+                                else None)
+
+    def _base_index(self, depth, domain):
+        """For every vertex of the base normal space at ``depth``, what the
+        first normal stage gathers: a vertex, or a corner with that vertex (of
+        the input mesh at depth 0, of the level's mesh otherwise)."""
+        topo, _ = self.plan.normal_space(depth)
+        if domain == "POINT":
+            return np.arange(topo.n_verts, dtype=INDEX)
+        corners = np.empty(topo.n_verts, dtype=INDEX)
+        corners[topo.corner_verts[::-1]] = np.arange(topo.corner_verts.size - 1, -1, -1,
+                                                     dtype=INDEX)  # each vertex's first corner
+        if depth == 0 and self.plan.cleaned.corner_origin is not None:
+            corners = self.plan.cleaned.corner_origin[corners]
+        return corners
+
+    def _stage(self, table, cols, level, source):
+        """Lay one table out (its rows sorted by entry count) after the rows so far."""
+        order = np.argsort(table.rows, kind="stable")
+        counts = np.bincount(table.rows, minlength=table.n_rows)
+        first = np.cumsum(counts) - counts
+        by_count = np.argsort(counts, kind="stable")  # program row i holds table row by_count[i]
+        sorted_counts = counts[by_count]
+        widths = _block_widths(sorted_counts)
+        start = self.n_rows
+        row_of = np.empty(table.n_rows, dtype=INDEX)
+        row_of[by_count] = start + np.arange(table.n_rows, dtype=INDEX)
+        width = int(widths.max()) if widths.size else 0
+        slot_cols = [np.zeros(table.n_rows, dtype=np.int32) for _ in range(width)]
+        slot_weights = [np.zeros(table.n_rows, dtype=np.float32) for _ in range(width)]
+        entry_cols, entry_weights = cols[order], table.weights[order]
+        for j in range(width):
+            has = sorted_counts > j
+            where = first[by_count[has]] + j
+            slot_cols[j][has] = entry_cols[where]
+            slot_weights[j][has] = entry_weights[where]
+        blocks = []
+        for w in np.unique(widths):
+            rows = np.flatnonzero(widths == w)
+            blocks.append(Block(start + int(rows[0]), start + int(rows[-1]) + 1, int(w)))
+        self._cols.append(slot_cols)
+        self._weights.append(slot_weights)
+        self._sizes.append(table.n_rows)
+        self.n_rows += table.n_rows
+        return Stage(level, start, self.n_rows, blocks, source, row_of)
+
+    def simulate(self, cage_positions, base_normals):
+        """Evaluate the program with numpy, as any evaluator must.
+
+        Parameters
+        ----------
+        cage_positions : (V_in, 3) float
+        base_normals : callable
+            ``base_normals(positions)`` -> the base normals, given the
+            positions of the base mesh (the input's at ``normal_level`` 0):
+            one per vertex ('POINT') or per corner ('CORNER') of that mesh.
+
+        Returns
+        -------
+        positions : (V, 3) float64
+            The finest level's positions.
+        normals : (V, 3) or (C, 3) float64 or None
+            The subdivided normals per finest vertex or corner; None when the
+            base normals are the finest mesh's own.
+        """
+        values = {"P": np.zeros((self.n_rows, 3)), "N": np.zeros((self.n_rows, 3))}
+        cage = np.asarray(cage_positions, dtype=np.float64)
+        for stage in self.positions:
+            self._run(stage, values["P"], cage if stage.source == "CAGE" else values["P"])
+        if not self.normals:
+            return values["P"][self.position_rows], None
+        k = self.base.level
+        level_positions = cage if k == 0 else values["P"][self.positions[k - 1].row_of]
+        base = np.asarray(base_normals(level_positions), dtype=np.float64)
+        if self.base.stored_rows is not None:
+            start, stop = self.base.stored_rows
+            values["N"][start:stop] = base[self.base.mesh_vertex]
+        for stage in self.normals:  # a stage shared with level 1's positions reads the base
+            source = values["N"] if stage.source == "ROWS" else base
+            self._run(stage, values["N"], source, normalized=True)
+        return values["P"][self.position_rows], values["N"][self.normal_rows]
+
+    def _run(self, stage, out, source, normalized=False):
+        """Fill a stage's rows of ``out`` block by block."""
+        for block in stage.blocks:
+            rows = slice(block.start, block.stop)
+            total = np.zeros((block.stop - block.start, 3))
+            for j in range(block.width):
+                total += self.weights[j, rows, None] * source[self.cols[j, rows]]
+            out[rows] = normalize(total) if normalized else total
+
+
+def _block_widths(sorted_counts):
+    """The width of every row's block, for rows sorted by entry count.
+
+    Each distinct count is a block, except groups with fewer than
+    :data:`SMALL_GROUP` of the rows, which join the next wider block (their
+    extra slots get weight 0).  The widest group always keeps its own width.
+    """
+    n = sorted_counts.size
+    if n == 0:
+        return sorted_counts
+    values, starts = np.unique(sorted_counts, return_index=True)
+    sizes = np.diff(np.append(starts, n))
+    width = np.empty(values.size, dtype=INDEX)
+    current = values[-1]
+    for g in range(values.size - 1, -1, -1):
+        if sizes[g] >= SMALL_GROUP * n or g == values.size - 1:
+            current = values[g]
+        width[g] = current
+    return np.repeat(width, sizes)
+
+
+__all__ = ["GatherProgram", "Stage", "Block", "BaseNormals"]
