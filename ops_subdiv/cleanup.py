@@ -265,3 +265,129 @@ def cut_along(n_verts, corner_verts, face_offsets, cut):
         np.minimum.at(smallest, cv[whole], np.flatnonzero(whole))
         fan = np.where(whole, smallest[cv], fan)
     return _copy_per_fan(topo.n_verts, cv, fan)
+
+
+@dataclass
+class Joined:
+    """A mesh whose coincident vertices were joined (:func:`join_coincident`).
+
+    Attributes
+    ----------
+    positions : (V', 3) float64
+        One vertex per group of coincident input vertices, at the position of
+        the group's first vertex; groups keep the order of their first
+        vertices, so a mesh where nothing was joined keeps its numbering.
+    corner_verts : (C,) int
+        The input's corners, renumbered (the corners and faces are unchanged).
+    face_offsets : (F + 1,) int
+    sharp_edges : (S, 2) int
+        The joined edges (where two pieces of the input met): vertex pairs to
+        keep sharp, so the result shades as the split input did.
+    vertex_map : (V,) int
+        The joined vertex of every input vertex (positions[vertex_map] is
+        every input vertex's new position).
+    n_joined : int
+        Input vertices that were joined to an earlier one.
+    """
+
+    positions: np.ndarray
+    corner_verts: np.ndarray
+    face_offsets: np.ndarray
+    sharp_edges: np.ndarray
+    vertex_map: np.ndarray
+    n_joined: int
+
+
+def _close_pairs(p, tolerance):
+    """Pairs (i, j) of points at most ``tolerance`` apart (all of them), vectorized:
+    sorted along a generic unit direction (on which no two points of a grid
+    tie), each point is compared with its successors while they are within
+    ``tolerance`` along it (a pair that close is as close along any direction)."""
+    direction = np.array([0.5773502691896258 + 0.0123, 0.5773502691896258 - 0.0456,
+                          0.5773502691896258 + 0.0789])
+    key = p @ (direction / np.linalg.norm(direction))
+    order = np.argsort(key, kind="stable")
+    q, key = p[order], key[order]
+    pairs = []
+    k = 1
+    alive = np.arange(q.shape[0] - 1)
+    while alive.size:
+        alive = alive[alive + k < q.shape[0]]
+        alive = alive[key[alive + k] - key[alive] <= tolerance]
+        near = np.linalg.norm(q[alive + k] - q[alive], axis=1) <= tolerance
+        pairs.append(np.stack([order[alive[near]], order[alive[near] + k]], axis=1))
+        k += 1
+    return np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=INDEX)
+
+
+def join_coincident(positions, corner_verts, face_offsets, tolerance=0.0):
+    """Join vertices at the same position, keeping the joined edges sharp.
+
+    Meshes split along their hard edges (what glTF, PLY and many game
+    exporters store: a vertex per normal, so a cube is six separate quads)
+    come apart when each piece is subdivided alone.  Joining the coincident
+    vertices first makes the pieces one surface again; the edges along which
+    they were joined are returned as sharp edges (:func:`.pipeline.subdivide`'s
+    ``sharp_edges``), so the normals stay split there and the result shades
+    as the input did.  Blender's modifier does not join them: this is an
+    option of ours.
+
+    Parameters
+    ----------
+    positions : (V, 3) float
+    corner_verts : (C,) int
+    face_offsets : (F + 1,) int
+    tolerance : float
+        Largest distance between two vertices that are joined (0: only
+        vertices at exactly the same position).  Groups are joined
+        transitively (a chain of close vertices becomes one).
+
+    Returns
+    -------
+    Joined
+
+    Raises
+    ------
+    SubdivisionError
+        If the arrays are malformed or a position is not finite.
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or not np.isfinite(p).all():
+        raise SubdivisionError(f"positions must be finite with shape (V, 3); got {p.shape}")
+    check_arrays(p.shape[0], corner_verts, face_offsets)
+    cv = np.ascontiguousarray(corner_verts, dtype=INDEX)
+    fo = np.ascontiguousarray(face_offsets, dtype=INDEX)
+    n = p.shape[0]
+    label = np.arange(n, dtype=INDEX)
+    pairs = _close_pairs(p, float(tolerance))
+    if pairs.size:
+        a, b = pairs[:, 0], pairs[:, 1]
+        while True:  # every group named by its smallest vertex
+            before = label.copy()
+            np.minimum.at(label, a, label[b])
+            np.minimum.at(label, b, label[a])
+            label = label[label]
+            if np.array_equal(label, before):
+                break
+    first = label == np.arange(n)
+    new_index = np.cumsum(first) - 1
+    vertex_map = new_index[label]
+    new_cv = vertex_map[cv]
+    # joined edges: edges of the joined mesh whose half-edges came from
+    # different input edges (each piece's border met another piece's)
+    sizes = np.diff(fo)
+    nxt = np.arange(1, cv.size + 1, dtype=INDEX)
+    nxt[fo[1:][sizes > 0] - 1] = fo[:-1][sizes > 0]
+    m = max(int(first.sum()), 1)
+    lo, hi = np.minimum(new_cv, new_cv[nxt]), np.maximum(new_cv, new_cv[nxt])
+    old_lo, old_hi = np.minimum(cv, cv[nxt]), np.maximum(cv, cv[nxt])
+    order, starts, group = group_sorted(lo * m + hi)
+    old_key = old_lo * max(n, 1) + old_hi
+    key_min = np.full(starts.size, np.iinfo(INDEX).max)
+    key_max = np.full(starts.size, np.iinfo(INDEX).min)
+    np.minimum.at(key_min, group, old_key)
+    np.maximum.at(key_max, group, old_key)
+    seam = (key_min != key_max) & (lo[order[starts]] != hi[order[starts]])
+    sharp = np.stack([lo[order[starts]][seam], hi[order[starts]][seam]], axis=1)
+    return Joined(positions=p[first], corner_verts=new_cv, face_offsets=fo,
+                  sharp_edges=sharp, vertex_map=vertex_map, n_joined=int(n - first.sum()))

@@ -400,3 +400,57 @@ def normal_warnings(n_opposed=0, n_cancelled=0, undefined=0):
                    "hemisphere around it (paper §4.1); raise Normal Level to start from a "
                    "finer mesh's normals")
     return out
+
+
+def flipped_faces(base, base_positions, levels, positions):
+    """Faces of the finest level whose normal points against their base face's.
+
+    Butterfly interpolates, and on closed bumps its edge points overshoot so
+    far that refined faces turn inside out (the reference implementation does
+    the same: it is the scheme); renderers and game engines that cull back
+    faces then show holes.
+
+    Parameters
+    ----------
+    base : Topology
+        The base mesh (level 0).
+    base_positions : (V, 3) float
+    levels : list of Refinement
+        Its levels (``face_parent`` leads every fine face to its base face).
+    positions : (V', 3) float
+        Positions of the finest level.
+
+    Returns
+    -------
+    int
+        The number of fine faces whose vector area has a negative dot product
+        with their base face's.
+    """
+    if not levels:
+        return 0
+    origin = np.arange(base.n_faces)
+    for level in levels:
+        origin = origin[level.face_parent]
+    coarse = _face_area_columns(base, _columns(base_positions))
+    fine = _face_area_columns(levels[-1].topology, _columns(positions))
+    dot = sum(f * c[origin] for f, c in zip(fine, coarse))
+    return int(np.count_nonzero(dot < 0))
+
+
+def flipped_warning(n_flipped, n_faces, scheme_label="Butterfly"):
+    """The warning for :func:`flipped_faces` (an empty list when none flipped).
+
+    Parameters
+    ----------
+    n_flipped, n_faces : int
+    scheme_label : str
+
+    Returns
+    -------
+    list of str
+    """
+    if not n_flipped:
+        return []
+    return [f"{scheme_label} turned {n_flipped} of {n_faces} faces inside out (their normals "
+            "point against their input face's), which back-face culling shows as holes: use "
+            "Loop, or a lower level"]

@@ -120,3 +120,48 @@ class CutMesh:
         Topology
         """
         return self.base if depth == 0 else self.levels[depth - 1].topology
+
+
+#: The share of the edges between two faces that, marked sharp, makes a mesh
+#: look like an import with one normal per face (:func:`faceted_warning`).
+FACETED_SHARE = 0.75
+
+
+def faceted_warning(n_verts, corner_verts, face_offsets, sharp_edges, share=FACETED_SHARE,
+                    least=100):
+    """The warning for a mesh whose sharp edges only come from per-face file normals.
+
+    An OBJ or PLY written with one normal per face (many scans and exports)
+    is imported with nearly every edge marked sharp; kept sharp, the result
+    is shaded almost faceted, which is rarely what the user wants.
+
+    Parameters
+    ----------
+    n_verts : int
+    corner_verts : (C,) int
+    face_offsets : (F + 1,) int
+    sharp_edges : (S, 2) int or None
+        The vertex pairs marked sharp.
+    share : float
+        The share of the edges between two faces that must be sharp.
+    least : int
+        Meshes with fewer edges between two faces are not judged (a cube
+        whose every edge is sharp on purpose).
+
+    Returns
+    -------
+    str or None
+        The message (what was seen and what to do), or None.
+    """
+    if sharp_edges is None or len(sharp_edges) == 0:
+        return None
+    topo = Topology(n_verts, corner_verts, face_offsets)
+    inner = topo.edge_face_count >= 2
+    n_inner = int(inner.sum())
+    n_sharp = int(np.count_nonzero(inner & (topo.find_edges(sharp_edges) >= 0)))
+    if n_inner < least or n_sharp < share * n_inner:
+        return None
+    return (f"{n_sharp} of the {n_inner} edges between two faces are marked sharp, as an "
+            "import with one normal per face marks them, so the result is shaded almost "
+            "faceted: for smooth shading turn off Use Sharp Edges, or clear the sharp edges "
+            "first (Object > Shade Smooth with Keep Sharp Edges off)")

@@ -1,0 +1,141 @@
+"""Meshes as files bring them: split along hard edges, per-face normals, Butterfly's flips.
+
+* :func:`ops_subdiv.cleanup.join_coincident` joins the vertices that exporters
+  split along hard edges (a cube as six separate quads), and returns the joined
+  edges to keep sharp, so the result is closed and shades as the input did.
+* :func:`ops_subdiv.sharp.faceted_warning` says when nearly every edge is sharp
+  (an import with one normal per face), with the fix.
+* :func:`ops_subdiv.normals.flipped_faces` counts the faces Butterfly turns inside
+  out, for the warning of :func:`ops_subdiv.normals.flipped_warning`.
+"""
+
+import numpy as np
+import pytest
+
+from meshes import components, cube, quad_grid, read_obj, triangle_grid
+from ops_subdiv import SubdivisionError, Topology, subdivide
+from ops_subdiv.cleanup import join_coincident
+from ops_subdiv.normals import flipped_faces, flipped_warning
+from ops_subdiv.sharp import faceted_warning
+
+
+def split(p, cv, fo):
+    """Every face with its own vertices (what a per-face-normal export stores)."""
+    return p[cv], np.arange(cv.size), fo
+
+
+def refined(*args, **settings):
+    return subdivide(*args, use_limit_surface=False, **settings)
+
+
+# --- join_coincident --------------------------------------------------------------------
+
+def test_a_cube_of_six_separate_quads_is_joined_into_a_closed_cube_with_its_edges_sharp():
+    p, cv, fo = cube()
+    sp, scv, sfo = split(p, cv, fo)
+    j = join_coincident(sp, scv, sfo)
+    assert j.positions.shape == (8, 3) and j.n_joined == 16
+    assert np.array_equal(j.positions[j.vertex_map], sp)  # every input vertex stays put
+    assert np.array_equal(np.diff(j.face_offsets), np.diff(sfo))
+    assert len(j.sharp_edges) == 12  # every edge of the cube was a seam
+    r = refined(j.positions, j.corner_verts, j.face_offsets, levels=2, sharp_edges=j.sharp_edges)
+    assert components(len(r.positions), r.corner_verts, r.face_offsets) == 1
+    whole = refined(p, cv, fo, levels=2)
+    assert np.allclose(np.sort(r.positions, axis=0), np.sort(whole.positions, axis=0))
+    # each face keeps its own flat normal along the joined (sharp) edges
+    assert r.sharp_edges.sum() == 12 * 4
+
+
+def test_nothing_to_join_keeps_the_mesh_and_its_numbering():
+    p, cv, fo = read_obj("hand_lowres.obj")
+    j = join_coincident(p, cv, fo)
+    assert j.n_joined == 0 and len(j.sharp_edges) == 0
+    assert np.array_equal(j.positions, p) and np.array_equal(j.corner_verts, cv)
+    assert np.array_equal(j.vertex_map, np.arange(len(p)))
+
+
+def test_vertices_within_the_tolerance_are_joined_and_farther_ones_are_not():
+    p, cv, fo = quad_grid(20, 20)
+    sp, scv, sfo = split(p, cv, fo)
+    noisy = sp + np.random.default_rng(2).uniform(-1e-6, 1e-6, sp.shape)
+    assert join_coincident(noisy, scv, sfo).n_joined == 0  # exact match only
+    j = join_coincident(noisy, scv, sfo, tolerance=1e-4)
+    assert j.positions.shape[0] == len(p)
+    assert len(j.sharp_edges) == 2 * 20 * 19  # every edge between two faces
+    assert components(len(j.positions), j.corner_verts, j.face_offsets) == 1
+
+
+def test_the_joined_groups_keep_the_first_vertex_and_the_order_of_first_appearance():
+    p = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [1, 0, 0], [2, 0, 0], [1, 1, 0]], float)
+    cv, fo = np.array([0, 1, 2, 3, 4, 5]), np.array([0, 3, 6])
+    j = join_coincident(p, cv, fo)
+    assert j.vertex_map.tolist() == [0, 1, 2, 1, 3, 2]
+    assert j.sharp_edges.tolist() == [[1, 2]]
+
+
+def test_join_coincident_refuses_bad_positions():
+    with pytest.raises(SubdivisionError):
+        join_coincident(np.full((3, 3), np.nan), [0, 1, 2], [0, 3])
+
+
+# --- faceted_warning --------------------------------------------------------------------
+
+def all_edges(cv, fo):
+    nxt = np.arange(1, cv.size + 1)
+    nxt[fo[1:] - 1] = fo[:-1]
+    return np.unique(np.sort(np.stack([cv, cv[nxt]], axis=1), axis=1), axis=0)
+
+
+def test_nearly_every_edge_sharp_gives_the_faceted_warning_with_the_fix():
+    p, cv, fo = read_obj("hand_lowres.obj")
+    edges = all_edges(cv, fo)
+    text = faceted_warning(len(p), cv, fo, edges[: int(0.9 * len(edges))])
+    assert text is not None and "Use Sharp Edges" in text and "Keep Sharp Edges off" in text
+    assert faceted_warning(len(p), cv, fo, edges[: int(0.5 * len(edges))]) is None
+    assert faceted_warning(len(p), cv, fo, None) is None
+
+
+def test_a_small_mesh_with_every_edge_sharp_on_purpose_gets_no_warning():
+    p, cv, fo = cube()
+    assert faceted_warning(len(p), cv, fo, all_edges(cv, fo)) is None
+
+
+# --- Butterfly's flipped faces ----------------------------------------------------------
+
+def jittered_grid():
+    p, cv, fo = triangle_grid(8, 8)
+    p = p.copy()
+    p[:, :2] += np.random.default_rng(0).normal(0, 0.25, (len(p), 2))
+    return p, cv, fo
+
+
+def brute_force_flips(p, cv, fo, r):
+    tri = lambda q, c: np.cross(q[c[1::3]] - q[c[0::3]], q[c[2::3]] - q[c[0::3]])  # noqa: E731
+    coarse, fine = tri(p, cv), tri(r.positions, r.corner_verts)
+    return int(np.sum(np.einsum("ij,ij->i", fine, coarse[r.face_origin]) < 0))
+
+
+@pytest.mark.parametrize("levels", [1, 2])
+def test_flipped_faces_are_those_whose_normal_points_against_the_input_face(levels):
+    p, cv, fo = jittered_grid()
+    r = refined(p, cv, fo, scheme="BUTTERFLY", levels=levels)
+    n = flipped_faces(r.plan.base, p, r.levels, r.positions)
+    assert n == brute_force_flips(p, cv, fo, r) and n > 0
+    loop = refined(p, cv, fo, scheme="LOOP", levels=levels)
+    assert flipped_faces(loop.plan.base, p, loop.levels, loop.positions) < n
+
+
+def test_the_flip_warning_names_the_count_and_what_to_do():
+    assert flipped_warning(0, 100) == []
+    (text,) = flipped_warning(31, 2048)
+    assert "31 of 2048 faces inside out" in text and "Loop" in text and "lower level" in text
+
+
+def test_quads_are_counted_too():
+    p, cv, fo = cube()
+    r = refined(p, cv, fo, levels=2)
+    assert flipped_faces(r.plan.base, p, r.levels, r.positions) == 0
+    # against the same faces wound the other way, every refined face is inside out
+    reversed_faces = np.concatenate([cv[a:b][::-1] for a, b in zip(fo[:-1], fo[1:])])
+    assert flipped_faces(Topology(len(p), reversed_faces, fo), p, r.levels,
+                         r.positions) == r.n_faces
