@@ -39,11 +39,17 @@ SMALL_GROUP = 0.02
 
 @dataclass
 class Block:
-    """Rows ``start`` to ``stop`` (of the program's rows), each with ``width`` slots."""
+    """Rows ``start`` to ``stop`` (of the program's rows), each with ``width`` slots.
+
+    ``final``: the rows are complete once summed (normals are normalized
+    there); False for rows that spill and for the spilled parts, which
+    :attr:`Stage.combines` adds up first.
+    """
 
     start: int
     stop: int
     width: int
+    final: bool = True
 
 
 @dataclass
@@ -65,6 +71,11 @@ class Stage:
     row_of : (n,) int
         The program row of every vertex of the level (of its normal space
         for normals).
+    combines : list of (start, stop, offset)
+        After the blocks: rows ``start`` to ``stop`` add the row ``offset``
+        further on (the entries they spilled), in this order.
+    finish : (start, stop) or None
+        The rows that spilled: normals are normalized there after the combines.
     """
 
     level: int
@@ -73,6 +84,8 @@ class Stage:
     blocks: list
     source: str
     row_of: np.ndarray = field(repr=False)
+    combines: list = field(default_factory=list)
+    finish: tuple = None
 
 
 @dataclass
@@ -117,7 +130,8 @@ class GatherProgram:
         Rows of the program (the vertices of every level, twice for levels
         whose normals need tables of their own).
     width : int
-        Slots per row (the widest block).
+        Slots per row: the width that all but :data:`SMALL_GROUP` of every
+        table's rows fit in (wider rows spill, see :meth:`_stage`); also ``cap``.
     cols : (width, n_rows) int32
         What slot ``j`` of each row gathers (see :attr:`Stage.source`).
     weights : (width, n_rows) float32
@@ -168,6 +182,7 @@ class GatherProgram:
             if not flat:  # flat positions lie on the coarse faces, their own limit
                 position_tables.append(plan.limit_stencils().position)
             normal_tables.append(plan.normal_limit_stencil())
+        self.cap = max(_common_width(t) for t in position_tables + normal_tables)
         self._cols, self._weights, self._sizes, self.n_rows = [], [], [], 0
         origin = plan.cleaned.vertex_origin
         self.positions = []
@@ -199,7 +214,7 @@ class GatherProgram:
             else:
                 self.normals.append(self._stage(
                     table, self.normals[-1].row_of[table.cols], k + step + 1, "ROWS"))
-        self.width = max((len(c) for c in self._cols), default=1)
+        self.width = self.cap
         self.cols = np.zeros((self.width, self.n_rows), dtype=np.int32)
         self.weights = np.zeros((self.width, self.n_rows), dtype=np.float32)
         offset = 0
@@ -237,34 +252,63 @@ class GatherProgram:
         return corners
 
     def _stage(self, table, cols, level, source):
-        """Lay one table out (its rows sorted by entry count) after the rows so far."""
+        """Lay one table out after the rows so far.
+
+        The table's rows come first, sorted by entry count; a row with more
+        than :attr:`cap` entries keeps its first ``cap`` and *spills* the rest
+        into further rows (``cap`` at a time) after them, which are added to
+        it afterwards (:attr:`Stage.combines`).  So a rare high-valence vertex
+        does not widen every row.
+        """
+        cap = self.cap
         order = np.argsort(table.rows, kind="stable")
         counts = np.bincount(table.rows, minlength=table.n_rows)
         first = np.cumsum(counts) - counts
-        by_count = np.argsort(counts, kind="stable")  # program row i holds table row by_count[i]
+        by_count = np.argsort(counts, kind="stable")  # main row i is table row by_count[i]
         sorted_counts = counts[by_count]
-        widths = _block_widths(sorted_counts)
+        n = table.n_rows
         start = self.n_rows
-        row_of = np.empty(table.n_rows, dtype=INDEX)
-        row_of[by_count] = start + np.arange(table.n_rows, dtype=INDEX)
-        width = int(widths.max()) if widths.size else 0
-        slot_cols = [np.zeros(table.n_rows, dtype=np.int32) for _ in range(width)]
-        slot_weights = [np.zeros(table.n_rows, dtype=np.float32) for _ in range(width)]
+        chunks = np.maximum(1, -(-sorted_counts // cap))  # ceil, and one chunk for an empty row
+        # program rows: the main rows, then each further chunk of the rows that have one
+        row_table, row_chunk = [by_count], [np.zeros(n, dtype=INDEX)]
+        groups = [(0, int(np.searchsorted(sorted_counts, cap, side="right")), True)]
+        groups.append((groups[0][1], n, False))  # main rows that spill: summed later
+        combines, offset = [], n
+        for m in range(1, int(chunks.max()) if n else 1):
+            lo = int(np.searchsorted(chunks, m, side="right"))  # rows with more than m chunks
+            row_table.append(by_count[lo:])
+            row_chunk.append(np.full(n - lo, m, dtype=INDEX))
+            groups.append((offset, offset + n - lo, False))
+            combines.append((start + lo, start + n, offset - lo))
+            offset += n - lo
+        row_table, row_chunk = np.concatenate(row_table), np.concatenate(row_chunk)
+        row_entries = np.clip(counts[row_table] - row_chunk * cap, 0, cap)
+        slot_cols = [np.zeros(offset, dtype=np.int32) for _ in range(cap)]
+        slot_weights = [np.zeros(offset, dtype=np.float32) for _ in range(cap)]
         entry_cols, entry_weights = cols[order], table.weights[order]
-        for j in range(width):
-            has = sorted_counts > j
-            where = first[by_count[has]] + j
+        entry_start = first[row_table] + row_chunk * cap
+        for j in range(cap):
+            has = row_entries > j
+            where = entry_start[has] + j
             slot_cols[j][has] = entry_cols[where]
             slot_weights[j][has] = entry_weights[where]
         blocks = []
-        for w in np.unique(widths):
-            rows = np.flatnonzero(widths == w)
-            blocks.append(Block(start + int(rows[0]), start + int(rows[-1]) + 1, int(w)))
+        for lo, hi, final in groups:
+            widths = _block_widths(row_entries[lo:hi])
+            for w in np.unique(widths):
+                rows = lo + np.flatnonzero(widths == w)
+                blocks.append(Block(start + int(rows[0]), start + int(rows[-1]) + 1, int(w),
+                                    final))
+        row_of = np.empty(n, dtype=INDEX)
+        row_of[by_count] = start + np.arange(n, dtype=INDEX)
         self._cols.append(slot_cols)
         self._weights.append(slot_weights)
-        self._sizes.append(table.n_rows)
-        self.n_rows += table.n_rows
-        return Stage(level, start, self.n_rows, blocks, source, row_of)
+        self._sizes.append(offset)
+        self.n_rows += offset
+        spilled = groups[1]
+        return Stage(level, start, self.n_rows, blocks, source, row_of, combines,
+                     (start + spilled[0], start + spilled[1]) if spilled[1] > spilled[0]
+                     else None)
 
     def simulate(self, cage_positions, base_normals):
         """Evaluate the program with numpy, as any evaluator must.
@@ -303,13 +347,25 @@ class GatherProgram:
         return values["P"][self.position_rows], values["N"][self.normal_rows]
 
     def _run(self, stage, out, source, normalized=False):
-        """Fill a stage's rows of ``out`` block by block."""
+        """Fill a stage's rows of ``out``: its blocks, the combines, the finish."""
         for block in stage.blocks:
             rows = slice(block.start, block.stop)
             total = np.zeros((block.stop - block.start, 3))
             for j in range(block.width):
                 total += self.weights[j, rows, None] * source[self.cols[j, rows]]
-            out[rows] = normalize(total) if normalized else total
+            out[rows] = normalize(total) if normalized and block.final else total
+        for start, stop, offset in stage.combines:
+            out[start:stop] += out[start + offset:stop + offset]
+        if normalized and stage.finish is not None:
+            out[stage.finish[0]:stage.finish[1]] = normalize(out[stage.finish[0]:stage.finish[1]])
+
+
+def _common_width(table):
+    """The smallest width that all but :data:`SMALL_GROUP` of a table's rows fit in (>= 1)."""
+    counts = np.sort(table.entry_counts())
+    if counts.size == 0:
+        return 1
+    return max(1, int(counts[min(counts.size - 1, int((1 - SMALL_GROUP) * counts.size))]))
 
 
 def _block_widths(sorted_counts):

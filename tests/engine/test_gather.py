@@ -135,6 +135,21 @@ def test_blocks_cover_every_row_once_and_padding_is_small():
     assert slots <= entries * (1 + 2 * SMALL_GROUP * program.width)
 
 
+def test_rows_wider_than_most_spill_into_rows_added_afterwards():
+    # a cone with a 16-valent apex: its vertex point has 33 entries, the others 9 or fewer
+    n = 16
+    angles = 2 * np.pi * np.arange(n) / n
+    ring = np.stack([np.cos(angles), np.sin(angles), np.zeros(n)], axis=1)
+    p = np.vstack([ring, 0.5 * ring + [0, 0, 0.5], [[0, 0, 1.0]]])
+    faces = [[i, (i + 1) % n, n + (i + 1) % n, n + i] for i in range(n)]
+    faces += [[n + i, n + (i + 1) % n, 2 * n] for i in range(n)]
+    from meshes import flat
+    program = check((p, *flat(faces)), levels=2)
+    stage = program.positions[0]
+    assert program.width < 2 * n + 1
+    assert stage.combines and stage.finish is not None
+
+
 def test_the_program_refuses_a_plan_of_other_settings():
     p, cv, fo = cube()
     plan = Plan(len(p), cv, fo, Settings(levels=2))
