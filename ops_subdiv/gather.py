@@ -278,9 +278,10 @@ class GatherProgram:
             lo = int(np.searchsorted(chunks, m, side="right"))  # rows with more than m chunks
             row_table.append(by_count[lo:])
             row_chunk.append(np.full(n - lo, m, dtype=INDEX))
-            groups.append((offset, offset + n - lo, False))
             combines.append((start + lo, start + n, offset - lo))
             offset += n - lo
+        if offset > n:  # the spilled parts: few rows, one block as wide as the widest
+            groups.append((n, offset, False))
         row_table, row_chunk = np.concatenate(row_table), np.concatenate(row_chunk)
         row_entries = np.clip(counts[row_table] - row_chunk * cap, 0, cap)
         slot_cols = [np.zeros(offset, dtype=np.int32) for _ in range(cap)]
@@ -294,7 +295,12 @@ class GatherProgram:
             slot_weights[j][has] = entry_weights[where]
         blocks = []
         for lo, hi, final in groups:
-            widths = _block_widths(row_entries[lo:hi])
+            if hi == lo:
+                continue
+            if lo >= n:  # not sorted: one block
+                widths = np.full(hi - lo, row_entries[lo:hi].max())
+            else:
+                widths = _block_widths(row_entries[lo:hi])
             for w in np.unique(widths):
                 rows = lo + np.flatnonzero(widths == w)
                 blocks.append(Block(start + int(rows[0]), start + int(rows[-1]) + 1, int(w),
