@@ -13,12 +13,16 @@ The pipeline:
 3. At level ``normal_level`` compute base normals from that level's mesh
    (§4.1, Fig. 4), then push them through every further level's scheme table,
    normalizing (or taking the spherical average, §3) after each level.
-4. Compute the surface normals of the finest mesh, carry the blend weights
-   to it (§4.2), and blend:
+4. With ``use_limit_surface`` (Catmull-Clark, Loop), one more table, the
+   limit masks of :mod:`.limit`: positions move to the limit surface and the
+   subdivided normals to the limit of their field.
+5. Compute the surface normals of the finest mesh (with the limit: the exact
+   limit normals from the tangent masks), carry the blend weights to it
+   (§4.2), and blend:
    ``n = normalize(n_surf + f * b * (n_sub - n_surf))`` (f < 0: Fig. 6), in
    a :class:`~.result.SubdivisionResult` (:mod:`.result`).
 
-:func:`subdivide` does it all; :func:`evaluate` does steps 2 to 4 with a
+:func:`subdivide` does it all; :func:`evaluate` does steps 2 to 5 with a
 plan built before.
 """
 
@@ -124,12 +128,15 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
         As for :func:`subdivide`.
     timings : dict, optional
         Filled with seconds per phase: ``'positions'``, ``'normals'``
-        (base and subdivided), ``'surface'``, ``'blend'``.
+        (base and subdivided), ``'limit'`` (positions and normals through
+        the limit table, with ``use_limit_surface``), ``'surface'``, ``'blend'``.
     defer_surface : bool
         Leave the surface normals (and so the shading normals) to the
         caller, who passes them to :meth:`.SubdivisionResult.finish`.
         Blender, for example, computes angle-weighted vertex normals of the
-        written mesh in multithreaded C++.
+        written mesh in multithreaded C++.  On the limit surface the engine's
+        exact limit normals are used instead
+        (:attr:`.SubdivisionResult.has_limit_normals`).
 
     Returns
     -------
@@ -169,20 +176,20 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
             p = (level.linear if flat else level.stencil).apply(p)
         if depth >= settings.normal_level:
             with clock("normals"):
-                coarse = normals
-                table = plan.normal_stencil(depth)
-                normals, cancelled = linear_average(table, coarse, count_fallbacks=True)
-                n_cancelled += cancelled
-                if settings.averaging == "SPHERICAL":
-                    # the spherical average needs the mask's normals in a common
-                    # hemisphere (§4.1): rows without one keep the linear average
-                    opposed = opposed_rows(table, coarse, normals)
-                    n_opposed += int(opposed.sum())
-                    spherical, it = spherical_average(table, coarse,
-                                                      settings.spherical_tolerance,
-                                                      settings.spherical_iterations)
-                    normals[~opposed] = spherical[~opposed]
-                    iterations = max(iterations, it)
+                normals, cancelled, opposed, it = _average_normals(
+                    plan.normal_stencil(depth), normals, settings)
+                n_cancelled, n_opposed = n_cancelled + cancelled, n_opposed + opposed
+                iterations = max(iterations, it)
+    refined = None
+    if settings.use_limit_surface and plan.has_limit:
+        # the limit: one more table at the finest level, for positions and normals
+        with clock("limit"):
+            if not flat:  # FLAT positions lie on the coarse faces, their own limit
+                refined, p = p, plan.limit_stencils().position.apply(p)
+            normals, cancelled, opposed, it = _average_normals(
+                plan.normal_limit_stencil(), normals, settings)
+            n_cancelled, n_opposed = n_cancelled + cancelled, n_opposed + opposed
+            iterations = max(iterations, it)
     topo = plan.final
     with clock("blend"):
         b = carry_blend_weights(plan, settings, blend_weights)
@@ -193,11 +200,37 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
         face_origin=plan.face_origin, levels=plan.levels, settings=settings,
         spherical_iterations=iterations, plan=plan,
         warnings=plan.cleaned.warnings + normal_warnings(n_opposed, n_cancelled, undefined),
-        sharp_edges=None if plan.sharp is None else plan.sharp.sharp_edges)
+        sharp_edges=None if plan.sharp is None else plan.sharp.sharp_edges,
+        refined_positions=refined)
     if defer_surface:
         return result
     with clock("surface"):
         return result.finish()
+
+
+def _average_normals(table, coarse, settings):
+    """Normals through one table: the linear average, or the spherical one (§3).
+
+    Returns
+    -------
+    normals : (table.n_rows, 3) float64
+    cancelled : int
+        Rows whose linear sum vanished (:func:`.normals.linear_average`).
+    opposed : int
+        Rows that kept the linear average (:func:`.normals.opposed_rows`).
+    iterations : int
+        Of the spherical average (0 for ``'LINEAR'``).
+    """
+    normals, cancelled = linear_average(table, coarse, count_fallbacks=True)
+    if settings.averaging != "SPHERICAL":
+        return normals, cancelled, 0, 0
+    # the spherical average needs the mask's normals in a common
+    # hemisphere (§4.1): rows without one keep the linear average
+    opposed = opposed_rows(table, coarse, normals)
+    spherical, iterations = spherical_average(table, coarse, settings.spherical_tolerance,
+                                              settings.spherical_iterations)
+    normals[~opposed] = spherical[~opposed]
+    return normals, cancelled, int(opposed.sum()), iterations
 
 
 def _as_positions(positions):

@@ -15,6 +15,7 @@ from .cleanup import clean
 from .clock import Clock
 from .creases import crease_sharpness
 from .errors import SubdivisionError
+from .limit import LIMIT_SCHEMES, LimitStencils, finest_sharpness
 from .schemes import irregular_vertices, refine_all
 from .sharp import CutMesh, sharp_half_edges
 from .topology import INDEX, Topology
@@ -40,7 +41,9 @@ class Plan:
     corner_verts : (C,) int
     face_offsets : (F + 1,) int
     settings : Settings
-        Only ``scheme``, ``levels`` and ``boundary_smooth`` matter here.
+        Only ``scheme``, ``levels`` and ``boundary_smooth`` matter here (with
+        ``use_limit_surface`` the limit tables are built at once rather than
+        on first use: :meth:`limit_stencils`).
     sharp_edges : (S, 2) int, optional
         As for :func:`.pipeline.subdivide`.
     creases : tuple, optional
@@ -48,7 +51,7 @@ class Plan:
     timings : dict, optional
         Filled with seconds per phase: ``'topology'`` (clean-up, the input's
         connectivity and every level's split) and ``'stencils'`` (the
-        scheme's masks as tables).
+        scheme's masks as tables, the limit's too).
 
     Attributes
     ----------
@@ -108,6 +111,10 @@ class Plan:
             cut = sharp_half_edges(self.base, c.vertex_origin, self.input_sharp)
             if cut.any():
                 self.sharp = CutMesh(self, cut, settings, clock)
+        self._limits = {}
+        if settings.use_limit_surface and self.has_limit:
+            with clock("stencils"):  # one more table at the finest level (and the cut mesh's)
+                self.limit_stencils(), self.normal_limit_stencil()
 
     def normal_space(self, depth):
         """Where the normals of level ``depth`` live (cut along sharp edges, or not).
@@ -143,6 +150,37 @@ class Plan:
         """
         levels = self.levels if self.sharp is None else self.sharp.levels
         return levels[depth].stencil
+
+    @property
+    def has_limit(self):
+        """bool: whether the scheme's vertices move to a limit (not Butterfly's, which
+        interpolates: :mod:`.limit`)."""
+        return self.key[0] in LIMIT_SCHEMES
+
+    def limit_stencils(self, cut=False):
+        """The limit masks of the finest level (:class:`.limit.LimitStencils`), built
+        on first use and kept.
+
+        Parameters
+        ----------
+        cut : bool
+            Those of the mesh cut along sharp edges (for the normals) instead.
+
+        Returns
+        -------
+        LimitStencils
+        """
+        cut = cut and self.sharp is not None
+        if cut not in self._limits:
+            levels = self.sharp.levels if cut else self.levels
+            self._limits[cut] = LimitStencils(levels[-1].topology, self.key[0],
+                                              self.key[2] or "ALL", *finest_sharpness(levels))
+        return self._limits[cut]
+
+    def normal_limit_stencil(self):
+        """StencilTable: the limit mask of the normals' finest level (cut along
+        sharp edges if there are any), as :meth:`normal_stencil` is of a level."""
+        return self.limit_stencils(cut=True).position
 
     @property
     def final(self):

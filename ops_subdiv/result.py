@@ -39,7 +39,8 @@ class SubdivisionResult:
         The subdivided normals before blending.
     surface_normals : (V, 3) float64
         Vertex normals of the refined geometry (None until :meth:`finish`
-        when they were deferred).  When the blend leaves the subdivided
+        when they were deferred); on the limit surface its exact normals,
+        ``normalize(t1 x t2)`` of the tangent masks (:mod:`.limit`).  When the blend leaves the subdivided
         normals as they are (factor 1, every weight 1, no sharp edges) they
         are not needed for the result and are computed on first access.
     blend_weights : (V,) float64
@@ -66,6 +67,10 @@ class SubdivisionResult:
         the cut mesh (see :mod:`.sharp`).
     sharp_edges : (E,) bool or None
         Which edges of the result are sharp (the children of sharp edges).
+    refined_positions : (V, 3) float64 or None
+        With ``use_limit_surface`` (Catmull-Clark, Loop, smooth geometry):
+        the finest level's positions before the limit mask moved them to
+        :attr:`positions`; the tangent masks act on them.  None otherwise.
     """
 
     positions: np.ndarray
@@ -86,6 +91,14 @@ class SubdivisionResult:
     split_corner_normals: np.ndarray = field(default=None, repr=False)  # with sharp edges
     sharp_edges: np.ndarray = None
     _surface_lazy: bool = field(default=False, repr=False)  # computed on first access
+    refined_positions: np.ndarray = field(default=None, repr=False)
+
+    @property
+    def has_limit_normals(self):
+        """bool: whether the positions lie on the limit surface, so that the
+        surface normals are its exact normals (:mod:`.limit`) and a caller's
+        (:meth:`finish`) are not needed."""
+        return self.refined_positions is not None
 
     @property
     def surface_normals(self):
@@ -104,8 +117,12 @@ class SubdivisionResult:
         """
         weighting = self.settings.normal_weighting
         topo, where = self.plan.normal_space(len(self.plan.levels))
-        surface, undefined = vertex_normals_checked(
-            topo, self.positions[where], "ANGLE" if weighting == "CUSTOM" else weighting)
+        if self.has_limit_normals:  # t1 x t2 of the tangent masks, at the refined vertices
+            surface, undefined = self.plan.limit_stencils().surface_normals(
+                self.refined_positions, topo, where)
+        else:
+            surface, undefined = vertex_normals_checked(
+                topo, self.positions[where], "ANGLE" if weighting == "CUSTOM" else weighting)
         for sentence in normal_warnings(undefined=undefined):
             if sentence not in warnings:
                 warnings.append(sentence)
@@ -170,14 +187,16 @@ class SubdivisionResult:
         ----------
         surface_normals : (V, 3) float, optional
             Vertex normals of the refined mesh computed elsewhere (with the
-            same weighting); by default the engine computes them.
+            same weighting); by default the engine computes them.  Not used
+            on the limit surface (:attr:`has_limit_normals`): its exact
+            normals are the engine's.
 
         Returns
         -------
         SubdivisionResult
         """
         warnings = list(self.warnings)
-        if surface_normals is not None:
+        if surface_normals is not None and not self.has_limit_normals:
             surface = normalize(surface_normals)
         elif not self.needs_surface_normals:
             # the shading normals are the subdivided ones: surface normals only on demand
@@ -259,7 +278,9 @@ class SubdivisionResult:
         ----------
         values : (V_in,) or (V_in, k) array
         rule : {'LINEAR', 'SUBDIVISION'}
-            Linear interpolation on the coarse faces, or the scheme's masks.
+            Linear interpolation on the coarse faces, or the scheme's masks
+            (and the limit mask when the positions are on the limit surface,
+            so that e.g. shape keys stay on the positions).
 
         Returns
         -------
@@ -268,6 +289,8 @@ class SubdivisionResult:
         values = self.plan.per_vertex(values)
         for level in self.levels:
             values = (level.linear if rule == "LINEAR" else level.stencil).apply(values)
+        if rule != "LINEAR" and self.has_limit_normals:  # where the positions went
+            values = self.plan.limit_stencils().position.apply(values)
         return values
 
 

@@ -82,7 +82,7 @@ def test_catmull_clark_positions_match_blenders_subsurf(clean_scene, name, level
     obj = MESHES[name]()
     p, cv, fo = mesh_arrays(obj.data)
     ours = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=levels,
-                     boundary_smooth=boundary_smooth)
+                     boundary_smooth=boundary_smooth, use_limit_surface=False)
     bp, bcv, bfo = blender_subsurf(obj, levels, boundary_smooth)
     assert ours.positions.shape == bp.shape
     assert ours.n_faces == bfo.size - 1
@@ -124,7 +124,7 @@ def uv_object(name):
 @pytest.mark.parametrize("name", ["catmark_fvar_bound1.obj", "spot_control_mesh.obj"])
 def test_catmull_clark_uvs_match_blenders_subsurf(clean_scene, name, levels, uv_smooth):
     obj, p, cv, fo, uv = uv_object(name)
-    ours = subdivide(p, cv, fo, levels=levels)
+    ours = subdivide(p, cv, fo, levels=levels, use_limit_surface=False)
     our_uv = ours.interpolate_corners(uv, uv_smooth)
     mod = obj.modifiers.new("oracle", "SUBSURF")
     mod.levels, mod.use_limit_surface, mod.use_creases = levels, False, False
@@ -177,7 +177,7 @@ def test_catmull_clark_creases_match_blenders_subsurf(clean_scene, kind, levels,
     obj, pairs, values, corners = crease_setup(kind, crease)
     p, cv, fo = mesh_arrays(obj.data)
     # Blender's crease c is OpenSubdiv sharpness 10 c^2
-    ours = subdivide(p, cv, fo, levels=levels,
+    ours = subdivide(p, cv, fo, levels=levels, use_limit_surface=False,
                      creases=(pairs, 10.0 * values.astype(float) ** 2, 10.0 * corners ** 2))
     mod = obj.modifiers.new("oracle", "SUBSURF")
     mod.levels, mod.use_limit_surface, mod.use_creases = levels, False, True
@@ -186,5 +186,5 @@ def test_catmull_clark_creases_match_blenders_subsurf(clean_scene, kind, levels,
     evaluated.to_mesh_clear()
     diag = np.linalg.norm(p.max(0) - p.min(0))
     assert max_mismatch(ours.positions, bp) / diag < 1e-6
-    smooth = subdivide(p, cv, fo, levels=levels).positions
+    smooth = subdivide(p, cv, fo, levels=levels, use_limit_surface=False).positions
     assert np.abs(smooth - ours.positions).max() / diag > 1e-3  # the creases matter

@@ -159,7 +159,7 @@ def plain_vertex_normals(mesh):
 
 def test_blend_factor_zero_gives_the_surface_normals(addon):
     obj = add_cube()
-    run(levels=2, blend_factor=0.0)
+    run(levels=2, blend_factor=0.0, use_limit_surface=False)  # the refined faces' normals
     expected = plain_vertex_normals(obj.data)[corner_verts(obj.data)]
     np.testing.assert_allclose(corner_normals(obj.data), expected, atol=1e-5)
 
@@ -901,7 +901,7 @@ def test_creases_shape_the_result_like_blenders_modifier(addon):
     theirs = np.sort(positions(evaluated.to_mesh()).round(5), axis=0)
     evaluated.to_mesh_clear()
     obj.modifiers.remove(mod)
-    run(levels=2)
+    run(levels=2, use_limit_surface=False)
     np.testing.assert_allclose(np.sort(positions(obj.data).round(5), axis=0), theirs, atol=2e-5)
 
 

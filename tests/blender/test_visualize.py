@@ -168,7 +168,7 @@ def test_blend_weight_colours_span_blue_to_red_with_irregular_weights(addon):
 
 def test_normal_angle_colours_follow_the_angle_of_vertex_and_corner_normals(addon):
     obj = add_cube()
-    run(levels=2, normal_level=0, visualize='NORMAL_ANGLE')
+    run(levels=2, normal_level=0, visualize='NORMAL_ANGLE', use_limit_surface=False)
     mesh = obj.data
     vertex_normals = plain_vertex_normals(mesh)
     corners = read(mesh.corner_normals, len(mesh.loops)).astype(np.float64)
@@ -192,7 +192,7 @@ def test_surface_normals_ignore_the_custom_normals(addon):
 def test_normal_angles_are_zero_with_surface_normals(addon):
     from subdivision_shading.visualize import normal_angles
     obj = add_cube()
-    run(levels=2, blend_factor=0.0)
+    run(levels=2, blend_factor=0.0, use_limit_surface=False)  # Blender's are the faces' normals
     assert normal_angles(obj.data).max() < 1e-3
 
 

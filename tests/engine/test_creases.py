@@ -19,8 +19,8 @@ def mask(row, sharpness, vertex_sharpness=None, pairs=CREASE_ROW):
     for j in range(n):
         delta = np.zeros((n, 3))
         delta[j, 0] = 1.0
-        out[j] = subdivide(delta, cv, fo, scheme="LOOP", levels=1,
-                           creases=creases).positions[row, 0]
+        out[j] = subdivide(delta, cv, fo, scheme="LOOP", levels=1, creases=creases,
+                           use_limit_surface=False).positions[row, 0]  # the refinement's mask
     return out
 
 

@@ -65,7 +65,7 @@ def test_mirror_symmetric_input_gives_mirror_symmetric_output():
 def test_catmull_clark_twice_on_spot_equals_keenan_cranes_spot_quadrangulated():
     p, cv, fo = read_obj("spot_control_mesh.obj")
     gold, gcv, gfo = read_obj("spot_quadrangulated.obj")
-    r = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=2)
+    r = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=2, use_limit_surface=False)
     assert r.positions.shape == gold.shape and r.n_faces == gfo.size - 1
     diag = np.linalg.norm(gold.max(0) - gold.min(0))
     assert nearest_distances(r.positions, gold).max() / diag < 1e-5

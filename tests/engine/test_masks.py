@@ -20,7 +20,8 @@ def mask(mesh, scheme, row, **kw):
     for j in range(n):
         delta = np.zeros((n, 3))
         delta[j, 0] = 1.0
-        out[j] = subdivide(delta, cv, fo, scheme=scheme, levels=1, **kw).positions[row, 0]
+        out[j] = subdivide(delta, cv, fo, scheme=scheme, levels=1, use_limit_surface=False,
+                           **kw).positions[row, 0]  # the refinement's mask
     return out
 
 

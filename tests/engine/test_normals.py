@@ -39,8 +39,8 @@ def level_by_level(p, cv, fo, scheme, n0, levels):
     """
     n = n0
     for _ in range(levels):
-        step = subdivide(n, cv, fo, scheme=scheme, levels=1)
-        p = subdivide(p, cv, fo, scheme=scheme, levels=1).positions
+        step = subdivide(n, cv, fo, scheme=scheme, levels=1, use_limit_surface=False)
+        p = subdivide(p, cv, fo, scheme=scheme, levels=1, use_limit_surface=False).positions
         n, cv, fo = unit(step.positions), step.corner_verts, step.face_offsets
     return p, n
 
@@ -57,21 +57,22 @@ def same_field(result, positions, normals):
 def test_linear_normals_are_normalized_stencil_sums_level_by_level(scheme, name):
     p, cv, fo = read_obj(name)
     n0 = vertex_normals(Topology(p.shape[0], cv, fo), p, "ANGLE")
-    r = subdivide(p, cv, fo, scheme=scheme, levels=3, normal_level=0)
+    r = subdivide(p, cv, fo, scheme=scheme, levels=3, normal_level=0, use_limit_surface=False)
     assert same_field(r, *level_by_level(p, cv, fo, scheme, n0, 3))
 
 
 def test_normal_level_1_starts_from_the_level_1_surface_normals():
     p, cv, fo = read_obj("spot_control_mesh.obj")
-    one = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=1)
-    r = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=3, normal_level=1)
+    one = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=1, use_limit_surface=False)
+    r = subdivide(p, cv, fo, scheme="CATMULL_CLARK", levels=3, normal_level=1,
+                  use_limit_surface=False)
     expected = level_by_level(one.positions, one.corner_verts, one.face_offsets,
                               "CATMULL_CLARK", one.surface_normals, 2)
     assert same_field(r, *expected)
 
 
 def test_normal_level_equal_to_levels_gives_the_surface_normals():
-    r = subdivide(*icosahedron(), scheme="LOOP", levels=2, normal_level=2)
+    r = subdivide(*icosahedron(), scheme="LOOP", levels=2, normal_level=2, use_limit_surface=False)
     assert np.allclose(r.normals, r.surface_normals)
 
 
@@ -96,7 +97,8 @@ def test_spherical_average_satisfies_the_buss_fillmore_fixed_point(scheme):
     p, cv, fo = once.positions, once.corner_verts, once.face_offsets
     tol = 1e-10
     r = subdivide(p, cv, fo, scheme=scheme, levels=1, averaging="SPHERICAL",
-                  spherical_tolerance=tol, spherical_iterations=200)
+                  spherical_tolerance=tol, spherical_iterations=200,
+                  use_limit_surface=False)  # the level's own table
     assert r.warnings == []  # every mask's normals share a hemisphere
     n0 = vertex_normals(Topology(p.shape[0], cv, fo), p, "ANGLE")
     table = r.levels[0].stencil
@@ -144,7 +146,8 @@ def test_spherical_average_of_two_normals_is_the_geodesic_midpoint():
     cv, fo = np.array([0, 1, 2, 1, 3, 2]), np.array([0, 3, 6])
     n0 = unit(np.array([[0, 0, 1], [1, 0, 1], [0, 1, 1], [1, 1, 3.0]]))
     r = subdivide(p, cv, fo, scheme="LOOP", levels=1, normal_weighting="CUSTOM",
-                  base_normals=n0, averaging="SPHERICAL", spherical_tolerance=1e-12)
+                  base_normals=n0, averaging="SPHERICAL", spherical_tolerance=1e-12,
+                  use_limit_surface=False)  # the level's own table
     new01 = 4  # edges are numbered in sorted order: (0, 1) first, after the 4 old vertices
     assert np.allclose(r.subdivided_normals[new01], unit(n0[0] + n0[1]), atol=1e-9)
 
@@ -267,7 +270,8 @@ def test_triangle_face_areas_equal_the_general_face_areas():
 
 def test_default_blend_leaves_surface_normals_until_asked_for():
     positions, corner_verts, face_offsets = icosahedron()
-    r = subdivide(positions, corner_verts, face_offsets, Settings(scheme="LOOP", levels=2))
+    r = subdivide(positions, corner_verts, face_offsets,
+                  Settings(scheme="LOOP", levels=2, use_limit_surface=False))  # face normals
     assert r._surface is None
     np.testing.assert_array_equal(r.normals, r.subdivided_normals)
     topo = Topology(len(r.positions), r.corner_verts, r.face_offsets)

@@ -41,7 +41,7 @@ def test_evaluate_reports_time_per_phase():
     settings = Settings(levels=2)
     timings = {}
     evaluate(Plan(p.shape[0], cv, fo, settings), p, settings, timings=timings)
-    assert set(timings) == {"positions", "normals", "surface", "blend"}
+    assert set(timings) == {"positions", "normals", "limit", "surface", "blend"}
     assert all(t >= 0 for t in timings.values())
 
 

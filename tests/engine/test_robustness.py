@@ -80,7 +80,7 @@ def test_a_face_of_one_repeated_vertex_is_kept_like_blender_with_a_warning():
     p, cv, fo = quad_grid(2, 1)
     cv = np.concatenate([cv, [3, 3, 3]])
     fo = np.append(fo, cv.size)
-    r = subdivide(p, cv, fo, levels=1)
+    r = subdivide(p, cv, fo, levels=1, use_limit_surface=False)  # the refinement's points
     assert any("1 face(s) use a vertex more than once (faces 2)" in w for w in r.warnings)
     assert r.n_faces == 8 + 3
     corner_face = np.repeat(np.arange(r.n_faces), np.diff(r.face_offsets))
@@ -93,7 +93,7 @@ def test_repeated_corners_make_a_degenerate_face_as_in_blender():
     cv = np.array([0, 1, 1, 3, 2])  # corner 2 repeats vertex 1: a degenerate pentagon
     fo = np.array([0, 5])
     uv = np.arange(10, dtype=float).reshape(5, 2)
-    r = subdivide(p, cv, fo, levels=1)
+    r = subdivide(p, cv, fo, levels=1, use_limit_surface=False)  # the refinement's points
     assert any("1 face(s) use a vertex more than once (faces 0)" in w for w in r.warnings)
     assert r.n_faces == 5  # one quad per corner, the repeated one included
     # the face point is the mean of the five corners; vertex 1 stays (a corner)
@@ -145,5 +145,5 @@ def test_a_mesh_with_no_usable_face_is_refused():
     with pytest.raises(SubdivisionError, match="the mesh has no faces to subdivide"):
         subdivide(np.zeros((3, 3)), [0, 1], [0, 2])
     # a face of one repeated vertex is a face (Blender keeps it): it stays on its vertex
-    r = subdivide(np.ones((3, 3)), [0, 0, 0], [0, 3], levels=1)
+    r = subdivide(np.ones((3, 3)), [0, 0, 0], [0, 3], levels=1, use_limit_surface=False)
     assert r.n_faces == 3 and np.all(r.positions[:2] == 1.0)

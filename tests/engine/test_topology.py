@@ -67,7 +67,7 @@ def test_uvs_without_seams_on_a_closed_mesh_follow_the_vertex_stencils(scheme, m
     from ops_subdiv import subdivide
     p, cv, fo = getattr(meshes, mesh)()
     per_vertex = np.random.default_rng(5).random((p.shape[0], 2))
-    r = subdivide(p, cv, fo, scheme=scheme, levels=2)
+    r = subdivide(p, cv, fo, scheme=scheme, levels=2, use_limit_surface=False)
     got = r.interpolate_corners(per_vertex[cv], "PRESERVE_BOUNDARIES")
     expected = r.interpolate_vertices(per_vertex, "SUBDIVISION")[r.corner_verts]
     assert np.allclose(got, expected, atol=1e-12)

@@ -1,0 +1,556 @@
+"""Limit positions and exact limit normals: one more stencil table at the finest level.
+
+Catmull-Clark and Loop surfaces are the limits of their refinements.  A vertex
+of level ``k`` converges to a point that an affine *limit mask* of its one-ring
+gives directly, and the surface's two tangents there are two more masks of the
+same ring (the eigenvectors of the subdivision matrix: Halstead, Kass & DeRose
+1993; Biermann, Levin & Zorin 2000 at creases and boundaries).  The masks are
+those of OpenSubdiv's ``Sdc::Scheme`` (``assign*LimitMask`` and
+``assign*LimitTangentMasks``), which ``Far::PrimvarRefiner::Limit`` applies;
+the tests check this module against it.
+
+Position masks, ``n`` the vertex's faces (its valence inside)::
+
+    Catmull-Clark smooth   vertex n / (n + 5), each edge neighbour 4 / (n (n + 5)),
+                           each face's opposite corner 1 / (n (n + 5));
+                           n = 4: 1/36 [1 4 1; 4 16 4; 1 4 1]
+    Loop smooth            vertex 1 - n chi, each neighbour chi,
+                           chi = 1 / (n + 3 / (8 beta(n))) (Loop 1987, beta of :mod:`.loop`);
+                           n = 6: 1/2 and 1/12
+    crease and boundary    2/3 of the vertex, 1/6 of each neighbour along the crease
+                           (the limit of the cubic B-spline curve rule)
+    corner                 the vertex itself
+
+The vertex's rule (smooth, crease, corner: :mod:`.creases`) is the one of the
+finest level, as OpenSubdiv's: an edge whose sharpness has not decayed to 0 by
+then counts as a crease.  Boundary edges are infinitely sharp; with
+``boundary_smooth='PRESERVE_CORNERS'`` a boundary vertex of one face is a
+corner.  Vertices in no face stay.
+
+The subdivided normals of Alexa & Boubekeur (2008, §3) are a field refined with
+the same masks as positions, so its limit is given by the same limit mask
+(:func:`.pipeline.evaluate` then normalizes, or takes the spherical average of
+§3).  The surface normals that the blend of §4.2 mixes in are the exact
+normals of the limit surface, ``normalize(t1 x t2)`` from the two tangent
+masks (:meth:`LimitStencils.surface_normals`), where the paper's Fig. 2 and 5
+used the normals of the refined mesh.
+
+Modified Butterfly interpolates: its vertices already lie on its surface, so
+it has no limit step (:data:`LIMIT_SCHEMES`).
+"""
+
+from functools import cached_property
+
+import numpy as np
+
+from .creases import CORNER, CREASE, SMOOTH, vertex_rules
+from .loop import loop_beta
+from .normals import normalize, vertex_normals_checked
+from .stencils import StencilBuilder
+from .topology import INDEX
+
+#: The schemes whose vertices move to a limit (Butterfly interpolates).
+LIMIT_SCHEMES = ("LOOP", "CATMULL_CLARK")
+
+
+def finest_sharpness(levels):
+    """Edge and vertex sharpness left at the finest level (None without creases).
+
+    Parameters
+    ----------
+    levels : list of Refinement
+        As :func:`.schemes.refine_all` returns them.
+
+    Returns
+    -------
+    edge_sharpness : (E,) float or None
+    vertex_sharpness : (V,) float or None
+    """
+    last = levels[-1]
+    return (getattr(last, "child_edge_sharpness", None),
+            getattr(last, "child_vertex_sharpness", None))
+
+
+def limit_rules(topo, scheme, boundary_smooth="ALL", edge_sharpness=None,
+                vertex_sharpness=None):
+    """The limit rule of every vertex and which edges are sharp.
+
+    Parameters
+    ----------
+    topo : Topology
+        The finest level (quads for Catmull-Clark, triangles for Loop).
+    scheme : {'LOOP', 'CATMULL_CLARK'}
+    boundary_smooth : {'ALL', 'PRESERVE_CORNERS'}
+        Catmull-Clark's boundary rule (Loop ignores it).
+    edge_sharpness, vertex_sharpness : (E,), (V,) float, optional
+        Sharpness left at this level (:func:`finest_sharpness`).
+
+    Returns
+    -------
+    rule : (V,) int8
+        ``SMOOTH`` (a dart too), ``CREASE`` or ``CORNER`` of :mod:`.creases`.
+    sharp : (E,) bool
+        Boundary edges and edges with sharpness above 0.
+    """
+    sharp = topo.boundary_edge.copy()
+    if edge_sharpness is not None:
+        sharp |= np.asarray(edge_sharpness) > 0
+    vs = np.zeros(topo.n_verts) if vertex_sharpness is None else np.array(
+        vertex_sharpness, dtype=np.float64)
+    vs[topo.vert_face_count == 0] = np.inf  # loose vertices stay
+    if scheme == "CATMULL_CLARK" and boundary_smooth == "PRESERVE_CORNERS":
+        vs[topo.boundary_vert & (topo.vert_face_count == 1)] = np.inf
+    rule = vertex_rules(topo, np.where(sharp, np.inf, 0.0), vs)
+    if scheme == "CATMULL_CLARK":  # OpenSubdiv: a smooth vertex of two faces takes the
+        rule[(rule == SMOOTH) & (topo.vert_face_count == 2)] = CORNER  # corner masks
+    return rule, sharp
+
+
+class LimitStencils:
+    """The limit masks of one finest level, as stencil tables.
+
+    Parameters
+    ----------
+    topo : Topology
+        The finest level.
+    scheme : {'LOOP', 'CATMULL_CLARK'}
+    boundary_smooth : {'ALL', 'PRESERVE_CORNERS'}
+    edge_sharpness, vertex_sharpness : (E,), (V,) float, optional
+        Sharpness left at this level.
+
+    Attributes
+    ----------
+    position : StencilTable
+        ``(V, V)``: the limit point of every vertex from the level's vertices.
+    rule : (V,) int8
+        Every vertex's rule (:func:`limit_rules`).
+    tangents : (StencilTable, StencilTable)
+        The two tangent masks (built on first use, see :meth:`surface_normals`).
+    """
+
+    def __init__(self, topo, scheme, boundary_smooth="ALL", edge_sharpness=None,
+                 vertex_sharpness=None):
+        if scheme not in LIMIT_SCHEMES:
+            raise ValueError(f"{scheme} has no limit masks (it interpolates)")
+        self.topo, self.scheme = topo, scheme
+        self.rule, self.sharp = limit_rules(topo, scheme, boundary_smooth, edge_sharpness,
+                                            vertex_sharpness)
+        self.position = self._position_table()
+
+    # -- positions ----------------------------------------------------------
+    def _position_table(self):
+        topo, rule = self.topo, self.rule
+        v = topo.n_verts
+        b = StencilBuilder(v, v)
+        cv, nxt = topo.corner_verts, topo.corner_next
+        owner = cv
+        smooth = rule[owner] == SMOOTH
+        n = topo.vert_face_count.astype(np.float64)
+        if self.scheme == "CATMULL_CLARK":
+            # Halstead et al. 1993; OpenSubdiv's Scheme<CATMARK>::assignSmoothLimitMask
+            face_w = 1.0 / (n * (n + 5.0))
+            face_w[n == 4] = 1.0 / 36.0
+            edge_w = np.where(n == 4, 1.0 / 9.0, 4.0 * face_w)
+            vert_w = np.where(n == 4, 4.0 / 9.0, 1.0 - n * (edge_w + face_w))
+        else:  # Loop 1987: chi = 1 / (n + 3 / (8 beta))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                edge_w = 1.0 / (n + 3.0 / (8.0 * loop_beta(np.maximum(n, 1))))
+            edge_w[n == 6] = 1.0 / 12.0
+            vert_w = np.where(n == 6, 0.5, 1.0 - n * edge_w)
+        rows = np.flatnonzero(rule == SMOOTH)
+        b.add(rows, rows, vert_w[rows])
+        c = np.flatnonzero(smooth)
+        b.add(cv[c], cv[nxt[c]], edge_w[cv[c]])  # each corner's leading edge: every edge once
+        if self.scheme == "CATMULL_CLARK":
+            b.add(cv[c], cv[nxt[nxt[c]]], face_w[cv[c]])  # the quad's opposite corner
+        # crease: the cubic B-spline curve's limit, 1/6, 2/3, 1/6
+        rows = np.flatnonzero(rule == CREASE)
+        b.add(rows, rows, 2.0 / 3.0)
+        for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
+            take = self.sharp & (rule[src] == CREASE)
+            b.add(src[take], dst[take], 1.0 / 6.0)
+        rows = np.flatnonzero(rule == CORNER)
+        b.add(rows, rows, 1.0)
+        return b.build()
+
+    # -- tangents and normals ----------------------------------------------
+    @cached_property
+    def rings(self):
+        """Every corner's place around its vertex, counter-clockwise as in OpenSubdiv.
+
+        Returns
+        -------
+        rank : (C,) int
+            ``i`` of the corner's face in its vertex's ring: face ``i`` lies
+            between edge ``i`` (its corner's outgoing edge) and edge ``i + 1``
+            (its incoming edge); a boundary vertex starts at its leading
+            boundary edge.
+        first : (V,) int
+            The corner of rank 0 of every vertex (-1 for a vertex in no face).
+        """
+        return self._ring_walk[:2]
+
+    @cached_property
+    def _ring_walk(self):
+        return corner_ranks(self.topo)
+
+    @cached_property
+    def tangent_rule(self):
+        """The rule of the tangent masks: :attr:`rule`, but the corner masks where
+        the faces around a vertex are not one fan (:func:`corner_ranks`)."""
+        disk = self._ring_walk[2]
+        return np.where(disk, self.rule, CORNER).astype(np.int8)
+
+    @cached_property
+    def tangents(self):
+        """(StencilTable, StencilTable): the two tangent masks (OpenSubdiv's)."""
+        return self._tangent_tables()
+
+    @cached_property
+    def _second_sector(self):
+        """Interior crease vertices and the second tangent of their other side."""
+        return self._other_side_table()
+
+    @cached_property
+    def _sector_corners(self):
+        """For the corners of crease vertices: sector (0 or 1), place in it and its size."""
+        topo, rule = self.topo, self.tangent_rule
+        rank, _ = self.rings
+        c = np.flatnonzero(rule[topo.corner_verts] == CREASE)
+        vert = topo.corner_verts[c]
+        n = topo.vert_face_count
+        lead_sharp = self.sharp[topo.corner_edge[c]]
+        # the two crease edges of an interior vertex: the smallest and largest rank
+        # of a corner whose outgoing edge is sharp (a boundary vertex: 0 and n)
+        a = np.full(topo.n_verts, np.iinfo(INDEX).max, dtype=INDEX)
+        bmax = np.full(topo.n_verts, -1, dtype=INDEX)
+        np.minimum.at(a, vert[lead_sharp], rank[c][lead_sharp])
+        np.maximum.at(bmax, vert[lead_sharp], rank[c][lead_sharp])
+        boundary = topo.boundary_vert
+        b_end = np.where(boundary, n, bmax)
+        r = rank[c]
+        first_side = (r >= a[vert]) & (r < b_end[vert])
+        sector = np.where(first_side, 0, 1).astype(np.int8)
+        size_first = b_end - a
+        start = np.where(first_side, a[vert], b_end[vert])
+        size = np.where(first_side, size_first[vert], n[vert] - size_first[vert])
+        place = (r - start) % n[vert]
+        return c, sector, place, size
+
+    def _tangent_tables(self):
+        topo, rule, scheme = self.topo, self.tangent_rule, self.scheme
+        v = topo.n_verts
+        cv, nxt, prv = topo.corner_verts, topo.corner_next, topo.corner_prev
+        rank, _ = self.rings
+        n = topo.vert_face_count
+        t1, t2 = StencilBuilder(v, v), StencilBuilder(v, v)
+        cc = scheme == "CATMULL_CLARK"
+
+        # smooth: tan1 = sum cos(i theta) (edge i) [+ face weights]; tan2 = tan1 turned
+        # back one face (Catmull-Clark) or the sines (Loop): assignSmoothLimitTangentMasks
+        c = np.flatnonzero(rule[cv] == SMOOTH)
+        for builder, second in ((t1, False), (t2, True)):
+            e_w, f_w = smooth_tangent_weights(scheme, rank[c], n[cv[c]], second)
+            builder.add(cv[c], cv[nxt[c]], e_w)
+            if cc:
+                builder.add(cv[c], cv[nxt[nxt[c]]], f_w)
+
+        # crease (first sector): along the crease and across it into the sector
+        c, sector, place, size = self._sector_corners
+        one = sector == 0
+        self._add_crease(t1, t2, c[one], place[one], size[one])
+
+        # corners: the two edges of the first face (OpenSubdiv's corner masks)
+        rows = np.flatnonzero(rule == CORNER)
+        _, first = self.rings
+        rows = rows[first[rows] >= 0]
+        fc = first[rows]
+        scale = 1.0 if cc else 3.0
+        for builder, other in ((t1, cv[nxt[fc]]), (t2, cv[prv[fc]])):
+            builder.add(rows, rows, -scale)
+            builder.add(rows, other, scale)
+        return t1.build(), t2.build()
+
+    def _add_crease(self, t1, t2, c, place, size, rows=None):
+        """Crease tangent masks of the sectors that the corners ``c`` lie in.
+
+        ``place`` is each corner's face in its sector (0 = the face after the
+        leading crease edge) and ``size`` the sector's number of faces; rows
+        are the corners' vertices unless ``rows`` says otherwise.
+        """
+        topo, cc = self.topo, self.scheme == "CATMULL_CLARK"
+        cv, nxt, prv = topo.corner_verts, topo.corner_next, topo.corner_prev
+        vert = cv[c]
+        rows = vert if rows is None else rows
+        lead, last = place == 0, place == size - 1
+        along = 0.5 if cc else 1.5
+        if t1 is not None:
+            t1.add(rows[lead], cv[nxt[c[lead]]], along)    # leading crease edge
+            t1.add(rows[last], cv[prv[c[last]]], -along)   # trailing crease edge
+        e_w, f_w, trail_w, v_w = crease_tangent_weights(cc, place, size)
+        t2.add(rows, cv[nxt[c]], e_w)
+        if cc:
+            t2.add(rows, cv[nxt[nxt[c]]], f_w)
+        t2.add(rows[last], cv[prv[c[last]]], trail_w[last])
+        t2.add(rows[lead], vert[lead], v_w[lead])
+
+    def _other_side_table(self):
+        """The second tangent of the other side of every interior crease vertex.
+
+        OpenSubdiv gives the tangents of the sector after the first crease edge;
+        the other side has its own plane (the crease is a tangent discontinuity).
+        """
+        c, sector, place, size = self._sector_corners
+        two = sector == 1
+        verts = np.unique(self.topo.corner_verts[c[two]])
+        row_of = np.full(self.topo.n_verts, -1, dtype=INDEX)
+        row_of[verts] = np.arange(verts.size, dtype=INDEX)
+        t2 = StencilBuilder(verts.size, self.topo.n_verts)
+        self._add_crease(None, t2, c[two], place[two], size[two],
+                         rows=row_of[self.topo.corner_verts[c[two]]])
+        return verts, t2.build()
+
+    def surface_normals(self, positions, normal_topo=None, where=None):
+        """Exact unit normals of the limit surface at the vertices of this level.
+
+        ``normalize(t1 x t2)`` from the tangent masks.  Where the surface has
+        no single tangent plane, each face corner takes the normal of its side
+        and a vertex the normalized sum of its sides': the two sides of an
+        interior crease (each ``t1 x t2`` of its own sector, each side counted
+        once), and corners (each face corner the normal of its two edges, the
+        tangents of the two crease curves that end there: exact for a corner
+        of one face).  With sharp edges (``normal_topo``) each fan sums only
+        its own sides, so a fan bounded by creases gets its one-sided normal.
+
+        Parameters
+        ----------
+        positions : (V, 3) float
+            This level's (refined, not limit) positions: the masks act on them.
+        normal_topo : Topology, optional
+            The mesh cut along sharp edges (:mod:`.sharp`): one normal per
+            fan; its corners are this level's corners.
+        where : (V_n,) int, optional
+            This level's vertex under every vertex of ``normal_topo``.
+
+        Returns
+        -------
+        normals : (V_n, 3) float64
+            Per vertex of ``normal_topo`` (or of this level).
+        undefined : int
+            Vertices whose tangents are parallel or zero (degenerate
+            geometry): they take the angle-weighted normal of their faces.
+        """
+        topo = self.topo
+        p = np.asarray(positions, dtype=np.float64)
+        t1, t2 = (t.apply(p) for t in self.tangents)
+        whole = np.cross(t1, t2)
+        # parallel or vanishing tangents: degenerate geometry around the vertex
+        size = np.einsum("ij,ij->i", t1, t1) * np.einsum("ij,ij->i", t2, t2)
+        flat = ~(np.einsum("ij,ij->i", whole, whole) > 1e-24 * size) | ~(size > 0)
+        whole = normalize(whole, in_place=True)
+        if normal_topo is None:
+            normal_topo, where = topo, np.arange(topo.n_verts, dtype=INDEX)
+        out, bad = whole[where], flat[where]
+        rule = self.tangent_rule
+        special = (rule == CORNER) | ((rule == CREASE) & ~topo.boundary_vert)
+        split = special[where] & (normal_topo.vert_face_count > 0)  # loose: +Z
+        if split.any():  # per face corner: the normal of the corner's side
+            cv = topo.corner_verts
+            c = np.flatnonzero(special[cv])
+            corner_n = whole[cv[c]]
+            weight = np.ones(c.size)
+            cs, sector, _, size = self._sector_corners
+            row = np.full(topo.n_corners, -1, dtype=INDEX)
+            row[cs] = np.arange(cs.size, dtype=INDEX)
+            crease = row[c] >= 0
+            weight[crease] = 1.0 / size[row[c][crease]]  # each side of a crease counts once
+            verts, t2b = self._second_sector
+            if verts.size:  # the other side of interior creases: (-t1) x t2'
+                other = normalize(np.cross(t2b.apply(p), t1[verts]))
+                two = crease.copy()
+                two[crease] = sector[row[c][crease]] == 1
+                corner_n[two] = other[np.searchsorted(verts, cv[c[two]])]
+            at_corner = rule[cv[c]] == CORNER
+            k = c[at_corner]
+            corner_n[at_corner] = normalize(np.cross(p[cv[topo.corner_next[k]]] - p[cv[k]],
+                                                     p[cv[topo.corner_prev[k]]] - p[cv[k]]))
+            summed = np.zeros((normal_topo.n_verts, 3))
+            target = normal_topo.corner_verts[c]
+            for axis in range(3):
+                summed[:, axis] = np.bincount(target, weights=weight * corner_n[:, axis],
+                                              minlength=normal_topo.n_verts)
+            length = np.sqrt(np.einsum("ij,ij->i", summed, summed))
+            out[split] = summed[split] / np.maximum(length[split], 1e-300)[:, None]
+            bad[split] = ~(length[split] > 1e-9)
+        bad &= normal_topo.vert_face_count > 0  # a loose vertex has no normal to find
+        if bad.any():
+            fallback, _ = vertex_normals_checked(normal_topo, p[where], "ANGLE")
+            out[bad] = fallback[bad]
+        return out, int(np.count_nonzero(bad))
+
+
+def corner_ranks(topo):
+    """Every corner's rank around its vertex, counter-clockwise (see :attr:`LimitStencils.rings`).
+
+    Parameters
+    ----------
+    topo : Topology
+
+    Returns
+    -------
+    rank : (C,) int
+    first : (V,) int
+    disk : (V,) bool
+        Vertices whose faces form one fan, walked once from ``first``: a disk
+        inside, a half-disk on a boundary.  Non-manifold vertices (several
+        fans, a twin-less edge inside the fan, a vertex twice in a face) are
+        not, and their ranks mean nothing.
+    """
+    twin, prv = topo.corner_twin, topo.corner_prev
+    cv = topo.corner_verts
+    c_all = np.arange(topo.n_corners, dtype=INDEX)
+    first = np.full(topo.n_verts, -1, dtype=INDEX)
+    first[cv[::-1]] = c_all[::-1]  # some corner of an interior vertex
+    starts = twin < 0  # a boundary vertex starts at its outgoing boundary half-edge
+    first[cv[starts]] = c_all[starts]
+    rank = np.zeros(topo.n_corners, dtype=INDEX)
+    seen = np.zeros(topo.n_corners, dtype=INDEX)
+    count = topo.vert_face_count
+    disk = count > 0
+    verts = np.flatnonzero(disk)
+    cur = first[verts]
+    seen[cur] += 1
+    step = 0
+    while verts.size:
+        step += 1
+        keep = count[verts] > step
+        verts, cur = verts[keep], cur[keep]
+        cur = twin[prv[cur]]  # the next face counter-clockwise (Topology.rotate)
+        lost = cur < 0
+        if lost.any():  # the fan ended before the vertex's last face
+            disk[verts[lost]] = False
+            verts, cur = verts[~lost], cur[~lost]
+        lost = cv[cur] != verts
+        if lost.any():
+            disk[verts[lost]] = False
+            verts, cur = verts[~lost], cur[~lost]
+        rank[cur] = step
+        np.add.at(seen, cur, 1)
+    # every corner of a disk vertex seen exactly once
+    disk[cv[seen != 1]] = False
+    return rank, first, disk
+
+
+# (numerator, denominator, cos, sin) of the turns i / n = num / den that the
+# regular masks use: exact values, as OpenSubdiv's special cases have them
+_EXACT_TURNS = ((0, 1, 1.0, 0.0), (1, 4, 0.0, 1.0), (1, 2, -1.0, 0.0), (3, 4, 0.0, -1.0),
+                (1, 6, 0.5, np.sqrt(3.0) / 2), (1, 3, -0.5, np.sqrt(3.0) / 2),
+                (2, 3, -0.5, -np.sqrt(3.0) / 2), (5, 6, 0.5, -np.sqrt(3.0) / 2))
+
+
+def _turn(i, n, sine=False):
+    """cos (or sin) of 2 pi i / n, exact at quarter and sixth turns."""
+    n = np.asarray(n, dtype=INDEX)
+    i = np.asarray(i, dtype=INDEX) % n
+    out = (np.sin if sine else np.cos)(2.0 * np.pi * i / n)
+    for num, den, cos, sin in _EXACT_TURNS:
+        out = np.where(i * den == num * n, sin if sine else cos, out)
+    return out
+
+
+def smooth_tangent_weights(scheme, i, n, second=False):
+    """Weights of edge ``i`` (and face ``i``) in a tangent mask of a smooth vertex.
+
+    Catmull-Clark (OpenSubdiv, after Halstead et al. 1993): edge ``4 cos(i t)``,
+    face ``(cos(i t) + cos((i + 1) t)) / (4 lambda - 1)`` with ``t = 2 pi / n``
+    and ``lambda`` the subdominant eigenvalue
+    ``5/16 + (cos t + cos(t/2) sqrt(2 (9 + cos t))) / 16``; the second tangent
+    is the first turned back by one face (``i - 1``).  Loop: edge ``cos(i t)``
+    and ``sin(i t)``.
+
+    Parameters
+    ----------
+    scheme : {'LOOP', 'CATMULL_CLARK'}
+    i, n : (k,) int
+        Ranks (taken modulo ``n``) and face counts.
+    second : bool
+        The second tangent (else the first).
+
+    Returns
+    -------
+    edge, face : (k,) float
+        ``face`` is None for Loop.
+    """
+    n = np.asarray(n, dtype=INDEX)
+    if scheme != "CATMULL_CLARK":
+        return _turn(i, n, sine=second), None
+    i = np.asarray(i, dtype=INDEX) - (1 if second else 0)
+    theta = 2.0 * np.pi / n
+    lam = 5.0 / 16.0 + (np.cos(theta) + np.cos(theta / 2) * np.sqrt(2.0 * (9.0 + np.cos(theta)))) / 16.0
+    face_scale = np.where(n == 4, 1.0, 1.0 / (4.0 * lam - 1.0))
+    return 4.0 * _turn(i, n), face_scale * (_turn(i, n) + _turn(i + 1, n))
+
+
+def crease_tangent_weights(cc, place, size):
+    """The cross-crease tangent mask of a sector of ``size`` faces (OpenSubdiv's).
+
+    Catmull-Clark: the uniform B-spline cross tangent for two faces, Biermann,
+    Levin & Zorin (2000) for more, the mean of the two edges for one.  Loop:
+    OpenSubdiv's scaled masks for 1, 2, 3 and more faces.
+
+    Parameters
+    ----------
+    cc : bool
+        Catmull-Clark (else Loop).
+    place : (k,) int
+        Each corner's face in its sector: edge ``place`` is the face's leading
+        edge (0 = the leading crease edge).
+    size : (k,) int
+
+    Returns
+    -------
+    edge : (k,) float
+        Weight of the corner's leading edge neighbour.
+    face : (k,) float
+        Weight of the face's opposite corner (Catmull-Clark).
+    trail : (k,) float
+        Weight of the trailing crease edge neighbour (read where ``place == size - 1``).
+    vertex : (k,) float
+        Weight of the vertex (read where ``place == 0``).
+    """
+    j = np.asarray(place, dtype=np.float64)
+    k = np.asarray(size, dtype=np.float64)
+    theta = np.pi / k
+    if cc:
+        denom = 1.0 / (k * (3.0 + np.cos(theta)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = (np.cos(theta) + 1.0) / np.sin(theta)
+        ends = -r * (1.0 + 2.0 * np.cos(theta)) * denom
+        edge = np.where(j == 0, ends, 4.0 * np.sin(j * theta) * denom)
+        face = (np.sin(j * theta) + np.sin((j + 1) * theta)) * denom
+        vertex = 4.0 * r * (np.cos(theta) - 1.0) * denom
+        two, one = k == 2, k == 1
+        edge = np.where(two, np.where(j == 0, -1.0 / 6.0, 4.0 / 6.0), edge)
+        face = np.where(two, 1.0 / 6.0, face)
+        vertex = np.where(two, -4.0 / 6.0, vertex)
+        trail = np.where(two, -1.0 / 6.0, ends)
+        edge, face = np.where(one, 3.0, edge), np.where(one, 0.0, face)
+        trail, vertex = np.where(one, 3.0, trail), np.where(one, -6.0, vertex)
+        return edge, face, trail, vertex
+    root3 = np.sqrt(3.0)
+    ends = -3.0 * np.sin(theta)
+    edge = np.where(j == 0, ends, -6.0 * (np.cos(theta) - 1.0) * np.sin(j * theta))
+    vertex = np.zeros_like(k)
+    trail = ends
+    three, two, one = k == 3, k == 2, k == 1
+    edge = np.where(three, np.where(j == 0, -root3 / 2.0, root3), edge)
+    trail = np.where(three, -root3 / 2.0, trail)
+    vertex = np.where(three, -root3, vertex)
+    edge = np.where(two, np.where(j == 0, 0.0, 3.0), edge)
+    trail, vertex = np.where(two, 0.0, trail), np.where(two, -3.0, vertex)
+    edge, trail, vertex = np.where(one, 3.0, edge), np.where(one, 3.0, trail), np.where(one, -6.0, vertex)
+    return edge, np.zeros_like(edge), trail, vertex
+
+
+__all__ = ["LIMIT_SCHEMES", "LimitStencils", "finest_sharpness", "limit_rules", "corner_ranks",
+           "smooth_tangent_weights", "crease_tangent_weights"]

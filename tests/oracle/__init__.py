@@ -1,0 +1,1 @@
+"""Test-only oracles built outside the add-on (see opensubdiv.py)."""
