@@ -21,8 +21,11 @@ input goes, formats) are in :mod:`cli_options`; this module reads, subdivides
 and writes with Blender, and registers the command.
 """
 
+import contextlib
 import os
+import shutil
 import sys
+import tempfile
 import time
 
 import bpy
@@ -36,6 +39,7 @@ from .cli_options import (
     EXIT_USAGE,
     OPERATOR,
     GLOB_CHARS,
+    Expected,
     InputError,
     UsageError,
     assign_outputs,
@@ -46,6 +50,7 @@ from .cli_options import (
     operator_message,
     parse_command_line,
     specs_from_rna,
+    written_problem,
 )
 from .names import CORNER_VERT
 
@@ -244,32 +249,175 @@ def normals_warning(path, objects):
     return None
 
 
+#: Marks the temporary folders the command writes into (next to the target).
+TEMP_SUFFIX = ".subdivision_shading-tmp"
+
+
+def _pid_alive(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # e.g. another user's process
+        return True
+    return True
+
+
+def remove_stale_temporaries(folder, name):
+    """Remove what a killed earlier run left next to ``name``: its temporary folder
+    (``.<name>.<pid>.*.subdivision_shading-tmp``, when that process is gone) and
+    Blender's half-saved ``<name>@``."""
+    prefix = f".{name}."
+    try:
+        entries = os.listdir(folder)
+    except OSError:
+        return
+    for entry in entries:
+        if entry.startswith(prefix) and entry.endswith(TEMP_SUFFIX):
+            pid = entry[len(prefix):].split(".", 1)[0]
+            if pid.isdigit() and not _pid_alive(int(pid)):
+                shutil.rmtree(os.path.join(folder, entry), ignore_errors=True)
+    stray = os.path.join(folder, name + "@")
+    if name.lower().endswith(".blend") and os.path.isfile(stray):
+        with contextlib.suppress(OSError):
+            os.remove(stray)
+
+
+def expected_contents(objects):
+    """What the exporters write of these objects: their evaluated meshes' counts."""
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    faces = corners = 0
+    for obj in objects:
+        mesh = obj.evaluated_get(depsgraph).data
+        faces += len(mesh.polygons)
+        corners += len(mesh.loops)
+    return Expected(faces=faces, corners=corners, triangles=corners - 2 * faces)
+
+
+@contextlib.contextmanager
+def exportable(objects):
+    """Every object to write visible and selectable (and only those selected), for the
+    exporters, which write only visible, selected objects; as it was afterwards.
+
+    Hidden objects (the eye, the monitor, a hidden collection) and unselectable ones
+    would otherwise be subdivided but missing from the file.
+    """
+    view_layer = bpy.context.view_layer
+    saved_objects = [(obj, obj.hide_get(), obj.hide_viewport, obj.hide_select)
+                     for obj in objects]
+    saved_selection = [(obj, obj.select_get()) for obj in view_layer.objects]
+    saved_active = view_layer.objects.active
+    saved_collections = []
+    try:
+        for obj in objects:
+            obj.hide_viewport = obj.hide_select = False
+            obj.hide_set(False)
+        view_layer.update()
+        if not all(obj.visible_get() for obj in objects):
+            for layer_collection in _layer_collections(view_layer.layer_collection):
+                collection = layer_collection.collection
+                if any(obj.name in collection.all_objects for obj in objects):
+                    saved_collections.append((layer_collection, layer_collection.hide_viewport,
+                                              collection.hide_viewport))
+                    layer_collection.hide_viewport = collection.hide_viewport = False
+            view_layer.update()
+        _select_only(objects)
+        hidden = [obj.name for obj in objects if not obj.visible_get()]
+        if hidden:
+            raise InputError(f"cannot export hidden objects: {', '.join(hidden)}")
+        yield
+    finally:
+        for layer_collection, layer_hidden, collection_hidden in saved_collections:
+            layer_collection.hide_viewport = layer_hidden
+            layer_collection.collection.hide_viewport = collection_hidden
+        for obj, hidden, hide_viewport, hide_select in saved_objects:
+            obj.hide_set(hidden)
+            obj.hide_viewport, obj.hide_select = hide_viewport, hide_select
+        for obj, selected in saved_selection:
+            with contextlib.suppress(RuntimeError):
+                obj.select_set(selected)
+        view_layer.objects.active = saved_active
+
+
+def _layer_collections(layer_collection):
+    yield layer_collection
+    for child in layer_collection.children:
+        yield from _layer_collections(child)
+
+
+def _write_error(path, reason):
+    return InputError(f"cannot write '{path}': {reason}")
+
+
 def write_output(path, objects):
     """Write the file: the whole .blend, or the subdivided objects in a mesh format.
+
+    A mesh file is exported into a temporary folder next to the target, checked
+    (:func:`cli_options.written_problem`: not empty, every face there, the sizes
+    its header gives), and only then moved over the target, so a full disk, an
+    exporter's error or a killed process leaves an existing file as it was.  A
+    .blend file is saved by Blender, which writes ``<name>@`` and renames it.
 
     Raises
     ------
     InputError
+        One short line: why the file was not written.
     """
     fmt = format_of(path)
     absolute = os.path.abspath(path)
-    folder = os.path.dirname(absolute)
+    folder, name = os.path.split(absolute)
+    if os.path.exists(absolute) and not os.path.isfile(absolute):
+        raise _write_error(path, "it exists and is not a regular file")
     try:
         os.makedirs(folder, exist_ok=True)
     except OSError as error:
         raise InputError(f"cannot make the folder '{folder}': {error.strerror}") from None
+    remove_stale_temporaries(folder, name)
+    if fmt.ext == ".blend":
+        _save_blend(path, absolute)
+        return
+    op = _operator_for(fmt, "export")
     try:
-        if fmt.ext == ".blend":
-            same = os.path.abspath(bpy.data.filepath) == absolute if bpy.data.filepath else False
-            bpy.ops.wm.save_as_mainfile(filepath=absolute, copy=not same)
-            return
-        op = _operator_for(fmt, "export")
-        _select_only(objects)
-        op('EXEC_DEFAULT', filepath=absolute, **_supported(op, fmt.export_kwargs))
+        temporary = tempfile.mkdtemp(prefix=f".{name}.{os.getpid()}.", suffix=TEMP_SUFFIX,
+                                     dir=folder)
+    except OSError as error:
+        raise _write_error(path, error.strerror) from None
+    try:
+        written = os.path.join(temporary, name)
+        with exportable(objects):
+            expected = expected_contents(objects)
+            try:
+                op('EXEC_DEFAULT', filepath=written, **_supported(op, fmt.export_kwargs))
+            except RuntimeError as error:
+                raise _write_error(path, operator_message(error)) from None
+        problem = written_problem(written, fmt.ext, expected)
+        if problem is not None:
+            raise _write_error(path, f"{problem} (is the disk full?); the old file, if any, "
+                                     f"is kept")
+        # the companions first (a .gltf's .bin, an .obj's .mtl), the file itself last
+        for entry in sorted(os.listdir(temporary), key=lambda entry: entry == name):
+            os.replace(os.path.join(temporary, entry), os.path.join(folder, entry))
+    except OSError as error:
+        raise _write_error(path, error.strerror or str(error)) from None
+    finally:
+        shutil.rmtree(temporary, ignore_errors=True)
+
+
+def _save_blend(path, absolute):
+    """Save the open file as ``absolute`` (Blender saves to ``<name>@`` and renames)."""
+    same = bool(bpy.data.filepath) and os.path.abspath(bpy.data.filepath) == absolute
+    try:
+        bpy.ops.wm.save_as_mainfile(filepath=absolute, copy=not same)
     except RuntimeError as error:
-        raise InputError(f"cannot write '{path}': {operator_message(error)}") from None
-    if not os.path.exists(absolute):
-        raise InputError(f"cannot write '{path}': the exporter wrote nothing")
+        raise _write_error(path, operator_message(error)) from None
+    finally:
+        stray = absolute + "@"
+        if os.path.isfile(stray):
+            with contextlib.suppress(OSError):
+                os.remove(stray)
+    problem = written_problem(absolute, ".blend")
+    if problem is not None:
+        raise _write_error(path, problem)
 
 
 # --- The command --------------------------------------------------------------------
@@ -338,9 +486,13 @@ def run_command(argv):
     specs = operator_specs()
     request = parse_command_line(argv, specs)
     check_settings(request.options, specs)
-    sources = expand_inputs(request.inputs) or [None]
+    notes = []
+    sources = expand_inputs(request.inputs, notes=notes) or [None]
     conversions = assign_outputs(sources, request.output, request.format, request.save,
                                  current_file=bpy.data.filepath)
+    if not request.quiet:
+        for note in notes:
+            _print(f"note: {note}")
     failed = []
     for number, conversion in enumerate(conversions, 1):
         prefix = f"[{number}/{len(conversions)}] {conversion.name}"

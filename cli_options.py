@@ -10,8 +10,10 @@ glob expansion (:func:`expand_inputs`), where each input is written
 
 import argparse
 import glob
+import json
 import math
 import os
+import struct
 from dataclasses import dataclass, field
 
 from .ops_subdiv import Settings, SubdivisionError
@@ -392,17 +394,31 @@ def check_settings(options, specs):
 GLOB_CHARS = set("*?[")
 
 
-def expand_inputs(patterns, matcher=None):
+def is_input_file(path, isdir=os.path.isdir):
+    """Whether a path a pattern matched is a file the command reads (a mesh or .blend file)."""
+    return extension(path) in FORMATS and not isdir(path)
+
+
+def expand_inputs(patterns, matcher=None, exists=os.path.exists, isdir=os.path.isdir,
+                  notes=None):
     """Expand glob patterns; other paths are kept as given.
 
-    A pattern matching nothing is kept, so that it fails as an input
-    ("no file matches this pattern") while the others go on.  Duplicates are dropped.
+    A name that exists is taken literally even when it has ``[``, ``]``, ``*`` or
+    ``?`` in it (``scan[1].obj`` is that file, not ``scan1.obj``).  Of a pattern's
+    matches only mesh and .blend files count: folders and other files (``'assets/**'``
+    matches .bin, .png, .mtl ...) are left out, with a note.  A pattern matching no
+    such file is kept, so that it fails as an input ("no file matches this
+    pattern") while the others go on.  Duplicates are dropped.
 
     Parameters
     ----------
     patterns : list of str
     matcher : callable, optional
         ``pattern -> list of paths`` (default ``glob.glob``, recursive ``**``).
+    exists, isdir : callable
+        ``path -> bool`` (default ``os.path.exists``, ``os.path.isdir``).
+    notes : list, optional
+        Receives one text per pattern that matched files left out.
 
     Returns
     -------
@@ -413,11 +429,42 @@ def expand_inputs(patterns, matcher=None):
             return glob.glob(pattern, recursive=True)
     paths = []
     for pattern in patterns:
-        if GLOB_CHARS & set(pattern):
-            paths.extend(sorted(matcher(pattern)) or [pattern])
-        else:
+        if not GLOB_CHARS & set(pattern) or exists(pattern):
             paths.append(pattern)
+            continue
+        matches = sorted(matcher(pattern))
+        kept = [path for path in matches if is_input_file(path, isdir)]
+        left_out = len(matches) - len(kept)
+        if left_out and notes is not None:
+            notes.append(f"'{pattern}': left out {left_out} match"
+                         f"{'es' if left_out != 1 else ''} that {'are' if left_out != 1 else 'is'}"
+                         f" not a mesh or .blend file (folders, {_other_kinds(matches, kept)})")
+        paths.extend(kept or [pattern])
     return list(dict.fromkeys(paths))
+
+
+def _other_kinds(matches, kept):
+    """A few of the extensions of the matches left out, for a note."""
+    chosen = set(kept)
+    kinds = sorted({extension(path) or "(no extension)" for path in matches
+                    if path not in chosen})
+    return ", ".join(kinds[:6]) + (", ..." if len(kinds) > 6 else "")
+
+
+def is_unmatched_pattern(path, exists=os.path.exists):
+    """A glob pattern kept by :func:`expand_inputs` because no input file matched it."""
+    return bool(GLOB_CHARS & set(path)) and not exists(path)
+
+
+def same_path(first, second):
+    """Whether two paths name the same file (existing files by inode, others by name)."""
+    try:
+        if os.path.exists(first) and os.path.exists(second):
+            return os.path.samefile(first, second)
+    except OSError:
+        pass
+    return (os.path.normcase(os.path.realpath(first))
+            == os.path.normcase(os.path.realpath(second)))
 
 
 @dataclass
@@ -431,11 +478,14 @@ class Conversion:
 
 
 def _looks_like_folder(path, isdir):
-    return isdir(path) or path.endswith(("/", os.sep)) or extension(path) == ""
+    if isdir(path) or path.endswith(("/", os.sep)):
+        return True
+    # an existing file without extension (/dev/full) is not a folder
+    return extension(path) == "" and not (os.path.exists(path) and not os.path.isdir(path))
 
 
 def assign_outputs(sources, output=None, fmt=None, save=False, current_file="",
-                 isdir=os.path.isdir):
+                   isdir=os.path.isdir, exists=os.path.exists, same=same_path):
     """Where every input is written.
 
     Parameters
@@ -451,8 +501,10 @@ def assign_outputs(sources, output=None, fmt=None, save=False, current_file="",
         ``--save``: write .blend inputs (and the open file) back in place.
     current_file : str
         ``bpy.data.filepath`` ('' for a never saved file).
-    isdir : callable
-        ``path -> bool`` (default ``os.path.isdir``).
+    isdir, exists : callable
+        ``path -> bool`` (default ``os.path.isdir``, ``os.path.exists``).
+    same : callable
+        ``(path, path) -> bool``: the two name one file (default :func:`same_path`).
 
     Returns
     -------
@@ -461,6 +513,8 @@ def assign_outputs(sources, output=None, fmt=None, save=False, current_file="",
     Raises
     ------
     UsageError
+        Also when an input would be overwritten by its own output: only ``--save``
+        writes a .blend file back in place.
     """
     if output is not None and save:
         raise UsageError("give either -o/--output or --save, not both")
@@ -473,6 +527,8 @@ def assign_outputs(sources, output=None, fmt=None, save=False, current_file="",
             conversions.append(Conversion(None, name))
         else:
             conversions.append(Conversion(source, source))
+            if is_unmatched_pattern(source, exists):
+                conversions[-1].problem = "no file matches this pattern"
     if output is None:
         if not save:
             raise UsageError("nothing to write: give -o/--output or --save")
@@ -497,10 +553,13 @@ def assign_outputs(sources, output=None, fmt=None, save=False, current_file="",
         if fmt is not None and "." + fmt != ext:
             raise UsageError(f"--format {fmt} does not match the output file '{output}'")
         conversions[0].output = output
+        _refuse_in_place(conversions, current_file, same)
         return conversions
     written = {}
     for conversion in conversions:
         path = current_file if conversion.source is None else conversion.source
+        if conversion.problem is not None:
+            continue
         if conversion.source is not None:
             try:
                 format_of(path)
@@ -515,11 +574,283 @@ def assign_outputs(sources, output=None, fmt=None, save=False, current_file="",
             raise UsageError(f"'{written[key]}' and '{conversion.name}' would both be written "
                              f"to '{conversion.output}'")
         written[key] = conversion.name
+    _refuse_in_place(conversions, current_file, same)
     return conversions
 
 
+def _refuse_in_place(conversions, current_file, same):
+    """Refuse an output that is its own input (it would be lost if anything failed,
+    and a re-run would subdivide the result again)."""
+    for conversion in conversions:
+        source = current_file if conversion.source is None else conversion.source
+        if conversion.problem is not None or not source or conversion.output is None:
+            continue
+        if same(source, conversion.output):
+            hint = ("; --save writes a .blend file back in place" if extension(source) == ".blend"
+                    else "; write it elsewhere")
+            raise UsageError(f"'{conversion.name}' would be overwritten by its own output "
+                             f"'{conversion.output}'{hint}")
+
+
+#: The longest error text on a message line (a Python exporter's traceback is cut to its end).
+MESSAGE_MAX = 300
+
+
 def operator_message(error):
-    """The text of an operator's error report, on one line."""
+    """The text of an operator's error report, on one short line.
+
+    A Python add-on's failure (a glTF or FBX exporter on a full disk) comes as a
+    whole traceback: only its last line, the exception, is kept.
+    """
     lines = [line.strip() for line in str(error).strip().splitlines() if line.strip()]
     lines = [line[len("Error: "):] if line.startswith("Error: ") else line for line in lines]
-    return "; ".join(lines) or type(error).__name__
+    if any("Traceback (most recent call last)" in line for line in lines):
+        lines = [line for line in lines if not line.startswith("Location: ")][-1:]
+    text = "; ".join(lines) or type(error).__name__
+    return text if len(text) <= MESSAGE_MAX else text[:MESSAGE_MAX - 3] + "..."
+
+
+# --- A written file, checked before it replaces the target (pure) -----------------
+
+#: Bytes of the PLY scalar types.
+PLY_SIZES = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2,
+             "int16": 2, "uint16": 2, "int": 4, "uint": 4, "int32": 4, "uint32": 4,
+             "float": 4, "float32": 4, "double": 8, "float64": 8}
+
+_CHUNK = 1 << 24
+
+
+def _count_in_file(path, needle, start=0):
+    """How often ``needle`` (bytes) occurs in a file from ``start``, read in chunks."""
+    count, tail = 0, b""
+    with open(path, "rb") as f:
+        f.seek(start)
+        while chunk := f.read(_CHUNK):
+            data = tail + chunk
+            count += data.count(needle)
+            # an occurrence across the chunk boundary is found with the next chunk
+            tail = data[-(len(needle) - 1):] if len(needle) > 1 else b""
+    return count
+
+
+def _last_byte(path):
+    with open(path, "rb") as f:
+        f.seek(-1, os.SEEK_END)
+        return f.read(1)
+
+
+def read_ply_header(path, limit=1 << 16):
+    """The header of a PLY file.
+
+    Returns
+    -------
+    (format, elements, header_bytes)
+        ``elements`` is a list of ``(name, count, properties)``; each property is
+        ``(name, type)`` or ``(name, ('list', count_type, item_type))``.
+
+    Raises
+    ------
+    ValueError
+        When it is no PLY header (the text says why).
+    """
+    with open(path, "rb") as f:
+        head = f.read(limit)
+    if not head.startswith(b"ply"):
+        raise ValueError("not a PLY file (no 'ply' at the start)")
+    end = head.find(b"end_header")
+    if end < 0:
+        raise ValueError("the PLY header has no end_header")
+    stop = head.find(b"\n", end)
+    header_bytes = (stop + 1) if stop >= 0 else len(head)
+    fmt, elements = None, []
+    for raw in head[:end].decode("ascii", "replace").splitlines():
+        words = raw.split()
+        if not words:
+            continue
+        if words[0] == "format" and len(words) >= 2:
+            fmt = words[1]
+        elif words[0] == "element" and len(words) == 3:
+            try:
+                count = int(words[2])
+            except ValueError:
+                raise ValueError(f"bad element line in the PLY header: {raw!r}") from None
+            if count < 0:
+                raise ValueError(f"negative element count in the PLY header: {raw!r}")
+            elements.append((words[1], count, []))
+        elif words[0] == "property" and elements:
+            if len(words) == 5 and words[1] == "list":
+                elements[-1][2].append((words[4], ("list", words[2], words[3])))
+            elif len(words) == 3:
+                elements[-1][2].append((words[2], words[1]))
+            else:
+                raise ValueError(f"bad property line in the PLY header: {raw!r}")
+    if fmt not in {"ascii", "binary_little_endian", "binary_big_endian"}:
+        raise ValueError(f"unknown PLY format {fmt!r}")
+    return fmt, elements, header_bytes
+
+
+def ply_problem(path, size=None):
+    """Why a PLY file cannot hold what its header claims, or None.
+
+    A header claiming more elements than the file has room for makes Blender's
+    importer crash (a header of 2**31 - 1 vertices ends the process), so the
+    command checks it first: a binary file needs at least the bytes of every
+    fixed-size element and the count bytes of every list; an ASCII file one line
+    per element.
+    """
+    try:
+        fmt, elements, header_bytes = read_ply_header(path)
+    except (OSError, ValueError) as error:
+        return str(getattr(error, "strerror", None) or error)
+    size = os.path.getsize(path) if size is None else size
+    body = size - header_bytes
+    if fmt == "ascii":
+        claimed = sum(count for _, count, _ in elements)
+        if claimed > body // 2 + 1:  # every element needs a value and a line end
+            return (f"the header claims {claimed:,} elements, but the file has room for "
+                    f"{max(body, 0) // 2:,}")
+        return None
+    needed = 0
+    for name, count, properties in elements:
+        per = 0
+        for _, kind in properties:
+            if isinstance(kind, tuple):
+                if kind[1] not in PLY_SIZES or kind[2] not in PLY_SIZES:
+                    return f"unknown PLY type in the list property of '{name}'"
+                per += PLY_SIZES[kind[1]]
+            elif kind in PLY_SIZES:
+                per += PLY_SIZES[kind]
+            else:
+                return f"unknown PLY type '{kind}' in element '{name}'"
+        needed += per * count
+    if needed > body:
+        claims = ", ".join(f"{count:,} {name}" for name, count, _ in elements)
+        return (f"the header claims {claims} ({needed:,} bytes at least), but the file "
+                f"has {max(body, 0):,} bytes after it")
+    return None
+
+
+def stl_problem(path, size=None):
+    """Why a binary STL file cannot hold the triangles its header claims, or None.
+
+    An ASCII STL (starting with ``solid`` and not of the binary size) is not checked.
+    """
+    size = os.path.getsize(path) if size is None else size
+    with open(path, "rb") as f:
+        head = f.read(84)
+    if len(head) < 84:
+        return None if head.lstrip().startswith(b"solid") else "too short for an STL file"
+    (count,) = struct.unpack("<I", head[80:84])
+    if size == 84 + 50 * count or head.lstrip().startswith(b"solid"):
+        return None
+    return (f"the header claims {count:,} triangles ({84 + 50 * count:,} bytes), but the "
+            f"file has {size:,} bytes")
+
+
+@dataclass
+class Expected:
+    """What a written mesh file must hold (the exported objects' evaluated meshes)."""
+
+    faces: int = None  # polygons, every object
+    corners: int = None  # face corners, every object
+    triangles: int = None  # corners - 2 * faces
+
+
+def written_problem(path, ext, expected=None):
+    """Why a file an exporter wrote is not complete, or None.
+
+    Cheap checks only: the file is not empty, and per format: OBJ ends with a whole
+    line and has every face (``f`` lines); PLY's header counts the faces and its
+    binary body has the header's size; binary STL has its triangle count and size;
+    GLB the length in its header; glTF's JSON parses and its buffers have their
+    lengths; .blend and FBX start with their signature.
+
+    Parameters
+    ----------
+    path : str
+    ext : str
+        The format's extension ('.obj', ...).
+    expected : Expected, optional
+    """
+    expected = expected or Expected()
+    try:
+        size = os.path.getsize(path)
+    except OSError as error:
+        return f"the exporter wrote nothing ({error.strerror})"
+    if size == 0:
+        return "the file came out empty"
+    try:
+        if ext == ".obj":
+            if _last_byte(path) != b"\n":
+                return "the file ends in the middle of a line"
+            faces = _count_in_file(path, b"\nf ")
+            with open(path, "rb") as f:
+                faces += f.read(2) == b"f "
+            if expected.faces is not None and faces != expected.faces:
+                return f"the file has {faces:,} of {expected.faces:,} faces"
+        elif ext == ".ply":
+            fmt, elements, header_bytes = read_ply_header(path)
+            counts = {name: count for name, count, _ in elements}
+            if expected.faces is not None and counts.get("face", 0) != expected.faces:
+                return f"the file has {counts.get('face', 0):,} of {expected.faces:,} faces"
+            if fmt == "ascii":
+                lines = _count_in_file(path, b"\n", header_bytes)
+                if lines < sum(counts.values()):
+                    return f"the file has {lines:,} of {sum(counts.values()):,} element lines"
+            elif expected.corners is not None:
+                want = header_bytes
+                for name, count, properties in elements:
+                    for _, kind in properties:
+                        if isinstance(kind, tuple):
+                            items = expected.corners if name == "face" else None
+                            if items is None:
+                                return None  # a list we cannot size: not checked
+                            want += count * PLY_SIZES[kind[1]] + items * PLY_SIZES[kind[2]]
+                        else:
+                            want += count * PLY_SIZES[kind]
+                if size != want:
+                    return f"the file has {size:,} of {want:,} bytes"
+        elif ext == ".stl":
+            problem = stl_problem(path, size)
+            if problem is not None:
+                return problem
+            with open(path, "rb") as f:
+                head = f.read(84)
+            if not head.lstrip().startswith(b"solid") and expected.triangles is not None:
+                (count,) = struct.unpack("<I", head[80:84])
+                if count != expected.triangles:
+                    return f"the file has {count:,} of {expected.triangles:,} triangles"
+            elif _count_in_file(path, b"endsolid") == 0:
+                return "the file has no 'endsolid'"
+        elif ext == ".glb":
+            with open(path, "rb") as f:
+                head = f.read(12)
+            if len(head) < 12 or head[:4] != b"glTF":
+                return "not a GLB file (no 'glTF' header)"
+            (length,) = struct.unpack("<I", head[8:12])
+            if length != size:
+                return f"the file has {size:,} of {length:,} bytes"
+        elif ext == ".gltf":
+            with open(path, encoding="utf-8") as f:
+                document = json.load(f)
+            folder = os.path.dirname(path)
+            for buffer in document.get("buffers", []):
+                uri = buffer.get("uri", "")
+                if uri and not uri.startswith("data:"):
+                    have = os.path.getsize(os.path.join(folder, uri))
+                    if have < buffer.get("byteLength", 0):
+                        return f"its buffer '{uri}' has {have:,} of {buffer['byteLength']:,} bytes"
+        elif ext == ".fbx":
+            with open(path, "rb") as f:
+                head = f.read(20)
+            if not (head.startswith(b"Kaydara FBX Binary") or head.lstrip().startswith(b";")):
+                return "not an FBX file (no FBX header)"
+        elif ext == ".blend":
+            with open(path, "rb") as f:
+                head = f.read(7)
+            if head not in {b"BLENDER"} and head[:4] != b"\x28\xb5\x2f\xfd" \
+                    and head[:2] != b"\x1f\x8b":
+                return "not a .blend file (no BLENDER header)"
+    except (OSError, ValueError, UnicodeDecodeError) as error:
+        return f"the file cannot be read back: {getattr(error, 'strerror', None) or error}"
+    return None

@@ -1,0 +1,234 @@
+"""The command never loses a file (issue 15, cases 1-5, 7 and the messages of 8b).
+
+Outputs are written to a temporary file next to the target, checked, then
+renamed over it: a full disk (simulated in a child process with a file-size
+limit, ``RLIMIT_FSIZE``, which fails writes as a full disk does), an exporter's
+error or a killed process leaves an existing file as it was.  An input is never
+its own output.  Names are taken literally before they are globbed, a pattern
+picks only mesh and .blend files, hidden objects are written, .blend files saved
+in another mode are read, a crashing PLY header is refused before Blender's
+importer sees it, and the messages say what happened.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+
+import bpy  # before numpy
+
+import pytest
+
+from test_cli import CUBE_OBJ, error_lines, n_faces, save_blend_with_cubes, write_cube
+
+pytestmark = pytest.mark.usefixtures("clean_scene")
+
+OLD = "old content: must survive\n"
+
+
+@pytest.fixture
+def cli(addon):
+    from subdivision_shading import cli as module
+    return module
+
+
+CHILD = """\
+import os, resource, signal, sys
+sys.path[:0] = {paths!r}
+import bpy
+import subdivision_shading
+bpy.ops.wm.read_factory_settings(use_empty=True)
+subdivision_shading.register()
+from subdivision_shading import cli
+try:
+{body}
+finally:
+    sys.stdout.flush()
+    sys.stderr.flush()
+os._exit(0)
+"""
+
+
+def child(body, expect_code=0):
+    """Run ``body`` in a fresh bpy process with the add-on registered (bpy 4.2 crashes
+    at exit once an add-on is registered, so the child leaves with ``os._exit``)."""
+    import subdivision_shading
+    here = os.path.dirname(os.path.abspath(__file__))
+    paths = [os.path.dirname(os.path.dirname(os.path.abspath(subdivision_shading.__file__))),
+             here, os.path.dirname(here), os.path.join(os.path.dirname(os.path.dirname(here)),
+                                                       "tools")]
+    code = CHILD.format(paths=paths, body=textwrap.indent(textwrap.dedent(body), "    "))
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=600)
+    assert result.returncode == expect_code, result.stdout[-3000:] + result.stderr[-3000:]
+    return result
+
+
+def command_lines(stderr):
+    return [line for line in stderr.splitlines() if line.startswith("subdivision_shading: ")]
+
+
+def leftovers(folder):
+    """Temporary files left in a folder: ours (hidden) and Blender's half-saved ``x.blend@``."""
+    return sorted(name for name in os.listdir(folder)
+                  if name.startswith(".") or name.endswith("@"))
+
+
+# --- 1. safe writes ------------------------------------------------------------------
+
+FORMATS = ["obj", "ply", "stl", "glb", "gltf", "fbx", "blend"]
+
+
+@pytest.mark.parametrize("ext", FORMATS)
+def test_a_full_disk_fails_the_input_and_keeps_the_old_file(tmp_path, ext):
+    cube = write_cube(tmp_path / "cube.obj")
+    out = tmp_path / "out" / f"cube.{ext}"
+    out.parent.mkdir()
+    out.write_text(OLD)
+    # files may grow to 64 KB: the output of 6 levels (24,576 faces) is larger in every format
+    result = child(f"""
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (65536, resource.RLIM_INFINITY))
+        code = cli.execute(["--levels", "6", "-o", {str(out)!r}, {str(cube)!r}])
+        print("EXIT", code)
+    """)
+    assert "EXIT 1" in result.stdout
+    assert out.read_text() == OLD
+    lines = command_lines(result.stderr)
+    assert lines[-1].startswith(f"subdivision_shading: [1/1] {cube}: error: cannot write ")
+    assert len(lines[-1]) < 400 and "Traceback" not in lines[-1]
+    assert leftovers(out.parent) == []
+
+
+def test_an_input_is_not_its_own_output(cli, capsys, tmp_path):
+    cube = write_cube(tmp_path / "cube.obj")
+    assert cli.execute(["-o", str(cube), str(cube)]) == 2
+    assert "would be overwritten by its own output" in capsys.readouterr().err
+    assert cube.read_text() == CUBE_OBJ
+
+
+def test_an_input_is_not_its_own_output_through_a_folder(cli, capsys, tmp_path):
+    cube = write_cube(tmp_path / "cube.obj")
+    assert cli.execute(["-o", str(tmp_path) + os.sep, str(cube)]) == 2
+    assert "would be overwritten by its own output" in capsys.readouterr().err
+    assert cube.read_text() == CUBE_OBJ
+
+
+def test_a_blend_input_as_its_own_output_needs_save(cli, capsys, tmp_path):
+    scene = tmp_path / "scene.blend"
+    save_blend_with_cubes(scene, "Alpha")
+    assert cli.execute(["-o", str(scene), str(scene)]) == 2
+    assert "--save writes a .blend file back in place" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("ext", ["obj", "glb"])
+def test_a_process_killed_while_writing_leaves_the_old_file(tmp_path, ext):
+    cube = write_cube(tmp_path / "cube.obj")
+    out = tmp_path / f"out.{ext}"
+    out.write_text(OLD)
+    # killed once the exporter has written (into its temporary file), before anything else
+    child(f"""
+        real_operator_for = cli._operator_for
+
+        def operator_for(fmt, role):
+            op = real_operator_for(fmt, role)
+            if role != "export":
+                return op
+
+            def killed(*args, **kw):
+                op(*args, **kw)
+                os.kill(os.getpid(), signal.SIGKILL)
+            killed.get_rna_type = op.get_rna_type
+            return killed
+        cli._operator_for = operator_for
+        cli.execute(["-o", {str(out)!r}, {str(cube)!r}])
+    """, expect_code=-signal.SIGKILL)
+    assert out.read_text() == OLD
+    # the next run writes the file and clears what the killed one left
+    assert leftovers(tmp_path) != []
+    child(f"""
+        assert cli.execute(["-o", {str(out)!r}, {str(cube)!r}]) == 0
+    """)
+    assert out.read_bytes() != OLD.encode() and leftovers(tmp_path) == []
+
+
+def test_a_stray_blend_save_file_is_removed(cli, tmp_path):
+    cube = write_cube(tmp_path / "cube.obj")
+    out = tmp_path / "out.blend"
+    stray = tmp_path / "out.blend@"
+    stray.write_bytes(b"half a file left by a killed save")
+    assert cli.execute(["-o", str(out), str(cube)]) == 0
+    assert out.exists() and not stray.exists()
+
+
+def test_an_exporter_error_is_one_short_line_and_exit_1(cli, capsys, tmp_path, monkeypatch):
+    cube = write_cube(tmp_path / "cube.obj")
+    out = tmp_path / "out.glb"
+    traceback = ("Error: Python: Traceback (most recent call last):\n"
+                 + "  File \"exporter.py\", line 1, in write\n    f.write(data)\n" * 40
+                 + "OSError: [Errno 28] No space left on device\nLocation: cli.py:1\n")
+
+    def failing(*_args, **_kwargs):
+        raise RuntimeError(traceback)
+    failing.get_rna_type = bpy.ops.wm.obj_export.get_rna_type
+    module = sys.modules["subdivision_shading.cli"]
+    real = module._operator_for
+    monkeypatch.setattr(module, "_operator_for",
+                        lambda fmt, role: failing if role == "export" else real(fmt, role))
+    assert cli.execute(["-o", str(out), str(cube)]) == 1
+    last = error_lines(capsys.readouterr().err)[-1]
+    assert last == (f"subdivision_shading: [1/1] {cube}: error: cannot write '{out}': "
+                    f"OSError: [Errno 28] No space left on device")
+
+
+# --- 3. literal names before patterns; what a pattern picks (8b) ---------------------
+
+#: One quad: a file whose output (16 faces after two levels) is told apart from the cube's.
+QUAD_OBJ = "o Quad\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"
+
+
+def test_a_name_with_brackets_is_that_file_not_a_pattern(cli, capsys, tmp_path):
+    literal = write_cube(tmp_path / "scan[1].obj")
+    (tmp_path / "scan1.obj").write_text(QUAD_OBJ)
+    out = tmp_path / "out"
+    assert cli.execute(["-o", str(out), str(literal)]) == 0
+    assert os.listdir(out) == ["scan[1].obj"] or sorted(os.listdir(out)) == [
+        "scan[1].mtl", "scan[1].obj"]
+    assert n_faces(out / "scan[1].obj") == 96
+    assert f"[1/1] {literal}: 1 object, 6 -> 96 faces" in capsys.readouterr().err
+
+
+def test_save_with_brackets_saves_that_file(cli, tmp_path):
+    literal, other = tmp_path / "shot[1].blend", tmp_path / "shot1.blend"
+    save_blend_with_cubes(other, "Other")
+    bpy.ops.wm.read_homefile(use_empty=True)
+    save_blend_with_cubes(literal, "Alpha")
+    other_bytes = other.read_bytes()
+    assert cli.execute(["--save", "--levels", "1", str(literal)]) == 0
+    assert other.read_bytes() == other_bytes
+    bpy.ops.wm.open_mainfile(filepath=str(literal))
+    assert len(bpy.data.objects["Alpha"].data.polygons) == 24
+
+
+def test_a_recursive_pattern_takes_only_mesh_and_blend_files(cli, capsys, tmp_path):
+    assets = tmp_path / "assets"
+    write_cube(assets / "a.obj")
+    write_cube(assets / "sub" / "b.obj")
+    for name in ("a.mtl", "tex.png", "sub/model.bin", "notes.txt"):
+        (assets / name).write_bytes(b"not a mesh")
+    (assets / "empty_folder").mkdir()
+    out = tmp_path / "out"
+    assert cli.execute(["-o", str(out), str(assets / "**")]) == 0
+    assert sorted(name for name in os.listdir(out) if name.endswith(".obj")) == ["a.obj", "b.obj"]
+    err = capsys.readouterr().err
+    assert "error" not in err
+    assert "left out 7 matches that are not a mesh or .blend file" in err
+    assert "2 of 2 inputs written" in err
+
+
+def test_a_pattern_matching_nothing_says_so_whatever_its_extension(cli, capsys, tmp_path):
+    pattern = str(tmp_path / "*.nomatch")
+    assert cli.execute(["-o", str(tmp_path / "out"), pattern]) == 1
+    assert (f"subdivision_shading: [1/1] {pattern}: error: no file matches this pattern"
+            in error_lines(capsys.readouterr().err))
