@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .normals import normalize
+from .sharp import sharp_half_edges
 from .topology import INDEX
 
 #: A group of rows with fewer than this share of a level's rows is padded into
@@ -202,7 +203,7 @@ class GatherProgram:
         self.base = BaseNormals(k, domain)
         if normal_tables and shared and k > 0:
             stage = self.positions[k - 1]
-            self.base = BaseNormals(k, domain, (stage.start, stage.stop),
+            self.base = BaseNormals(k, domain, (stage.start, stage.start + stage.row_of.size),
                                     np.argsort(stage.row_of).astype(INDEX))
         self.normals = []
         for step, table in enumerate(normal_tables):
@@ -366,6 +367,31 @@ class GatherProgram:
             out[stage.finish[0]:stage.finish[1]] = normalize(out[stage.finish[0]:stage.finish[1]])
 
 
+def level_sharp_edges(plan, depth):
+    """The sharp edges of the whole mesh's level ``depth``: the children of sharp edges.
+
+    Parameters
+    ----------
+    plan : Plan
+    depth : int
+        0 = the cleaned input mesh.
+
+    Returns
+    -------
+    (E_depth,) bool or None
+        In the order of that level's ``Topology.edges``; None without sharp edges.
+    """
+    if plan.sharp is None:
+        return None
+    cut = sharp_half_edges(plan.base, plan.cleaned.vertex_origin, plan.input_sharp)
+    sharp = np.zeros(plan.base.n_edges, dtype=bool)
+    sharp[plan.base.corner_edge[cut]] = True
+    for level in plan.levels[:depth]:  # each edge's two halves first, then the inner edges
+        inner = level.topology.n_edges - 2 * sharp.size
+        sharp = np.concatenate([np.repeat(sharp, 2), np.zeros(inner, dtype=bool)])
+    return sharp
+
+
 def _common_width(table):
     """The smallest width that all but :data:`SMALL_GROUP` of a table's rows fit in (>= 1)."""
     counts = np.sort(table.entry_counts())
@@ -395,4 +421,4 @@ def _block_widths(sorted_counts):
     return np.repeat(width, sizes)
 
 
-__all__ = ["GatherProgram", "Stage", "Block", "BaseNormals"]
+__all__ = ["GatherProgram", "Stage", "Block", "BaseNormals", "level_sharp_edges"]

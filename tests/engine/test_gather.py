@@ -12,7 +12,7 @@ import pytest
 
 from meshes import cube, icosahedron, quad_grid, read_obj
 from ops_subdiv import Plan, Settings, evaluate
-from ops_subdiv.gather import SMALL_GROUP, GatherProgram
+from ops_subdiv.gather import SMALL_GROUP, GatherProgram, level_sharp_edges
 from ops_subdiv.normals import vertex_normals_checked
 
 
@@ -94,6 +94,17 @@ def test_sharp_edges_give_one_normal_per_corner(normal_level):
         assert program.normal_rows.size == 6 * 16 * 4
 
 
+def test_level_sharp_edges_are_the_children_of_sharp_edges():
+    p, cv, fo = cube()
+    sharp = np.array([[0, 1], [1, 3], [3, 2], [2, 0]])
+    s = Settings(levels=3)
+    plan = Plan(len(p), cv, fo, s, sharp_edges=sharp)
+    assert level_sharp_edges(plan, 0).sum() == 4
+    assert [level_sharp_edges(plan, d).sum() for d in (1, 2)] == [8, 16]
+    np.testing.assert_array_equal(level_sharp_edges(plan, 3), plan.sharp.sharp_edges)
+    assert level_sharp_edges(Plan(len(p), cv, fo, s), 2) is None
+
+
 @pytest.mark.parametrize("name", ["nonmanifold_vertex.obj", "nonmanifold_edge.obj",
                                   "nonoriented_edge.obj"])
 def test_non_manifold_input_reads_corner_normals_where_it_was_cut(name):
@@ -107,7 +118,8 @@ def test_non_manifold_input_reads_corner_normals_where_it_was_cut(name):
 def test_shared_rows_when_the_normals_use_the_positions_tables():
     program = check(cube(), levels=3, normal_level=1)
     assert program.normals[0] is program.positions[1]
-    assert program.base.stored_rows == (program.positions[0].start, program.positions[0].stop)
+    assert program.base.stored_rows == (program.positions[0].start,
+                                        program.positions[0].start + program.positions[0].row_of.size)
     assert program.n_rows == sum(stage.stop - stage.start for stage in program.positions)
 
 
@@ -148,6 +160,10 @@ def test_rows_wider_than_most_spill_into_rows_added_afterwards():
     stage = program.positions[0]
     assert program.width < 2 * n + 1
     assert stage.combines and stage.finish is not None
+    # the base normals of level 1 go to its main rows, not to the spilled parts
+    program = check((p, *flat(faces)), levels=3, normal_level=1)
+    assert program.base.stored_rows[1] - program.base.stored_rows[0] == \
+        program.positions[0].row_of.size < program.positions[0].stop - program.positions[0].start
 
 
 def test_the_program_refuses_a_plan_of_other_settings():
