@@ -227,7 +227,8 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
         keep = 1.0 - w[inner]
         h0, h1 = topo.edge_corners[inner, 0], topo.edge_corners[inner, 1]
         hard_count = np.bincount(topo.edges[hard].ravel(), minlength=v)
-        extra = (hard_count == 0) & (topo.valence != 6) & ~corner
+        # (a closed fan of two faces, back-to-back faces, has no K-stencil: K >= 3)
+        extra = (hard_count == 0) & (topo.valence != 6) & (topo.valence >= 3) & ~corner
         x0, x1 = extra[cv[h0]], extra[cv[h1]]
         regular = ~(x0 | x1)
         r = rows[inner[regular]]
