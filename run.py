@@ -35,6 +35,21 @@ class Cancel(Exception):
 
 
 @dataclass
+class RunRecord:
+    """What the last run did: the command reports it (an operator returns only its state)."""
+
+    ok: bool = False
+    reports: list = field(default_factory=list)  # (level, text), ordered
+    n_objects: int = 0
+    faces_in: int = 0  # of the meshes read (the cages, where the objects have one)
+    faces_out: int = 0
+
+
+#: The last run's record (:func:`apply` fills it).
+LAST_RUN = RunRecord()
+
+
+@dataclass
 class MeshJob:
     """One mesh datablock to subdivide, and the objects of the run using it."""
 
@@ -458,15 +473,18 @@ def apply(context, objects, props, keep_cage=True):
     reports : list of (str, str)
         ``(level, text)`` reports, ordered for display.
     """
+    global LAST_RUN
     reports = []
+    LAST_RUN = record = RunRecord()
     try:
-        return _apply(context, objects, props, keep_cage, reports)
+        record.ok, record.reports = _apply(context, objects, props, keep_cage, reports, record)
+        return record.ok, record.reports
     finally:
         release_scratch()  # the engine's work array (ops_subdiv.stencils)
 
 
-def _apply(context, objects, props, keep_cage, reports):
-    """:func:`apply` without the clean-up."""
+def _apply(context, objects, props, keep_cage, reports, record):
+    """:func:`apply` without the clean-up; ``record`` gets the counts."""
     with Progress(context) as progress:
         try:
             jobs = compute_all(objects, props, reports, preferences.max_output_faces(context),
@@ -477,7 +495,9 @@ def _apply(context, objects, props, keep_cage, reports):
         for step, job in enumerate(jobs, start=len(jobs) + 1):
             write_job(job, props, keep_cage)
             progress.update(step)
+    record.n_objects = sum(len(job.objects) for job in jobs)
+    record.faces_in = sum(job.faces_in for job in jobs)
+    record.faces_out = sum(job.faces_out for job in jobs)
     reports.append(('INFO', messages.summary_message(
-        len(jobs), sum(len(job.objects) for job in jobs),
-        sum(job.faces_in for job in jobs), sum(job.faces_out for job in jobs))))
+        len(jobs), record.n_objects, record.faces_in, record.faces_out)))
     return True, messages.ordered_reports(reports)
