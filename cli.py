@@ -31,7 +31,7 @@ import time
 import bpy
 import numpy as np
 
-from . import compat
+from . import compat, run
 from .cli_options import (
     COMMAND,
     EXIT_FAILED,
@@ -48,6 +48,8 @@ from .cli_options import (
     extension,
     format_of,
     operator_message,
+    ply_problem,
+    stl_problem,
     parse_command_line,
     specs_from_rna,
     written_problem,
@@ -127,8 +129,14 @@ def reset_scene():
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
 
 
-def read_input(path):
+def read_input(path, notes=None):
     """Load one input: open a .blend, or import a mesh file into an empty scene.
+
+    A .blend file is opened without running its scripts (whatever the Auto Run
+    preference says: a batch does not run code from its inputs), and a file saved
+    in Edit, Sculpt or another paint mode is switched to Object Mode.  A PLY or a
+    binary STL file whose header claims more than the file holds is refused before
+    Blender's importer reads it (a PLY header of 2**31 - 1 vertices crashes it).
 
     Raises
     ------
@@ -142,9 +150,15 @@ def read_input(path):
         raise InputError("is a folder, not a file")
     fmt = format_of(path)
     absolute = os.path.abspath(path)
+    problem = {".ply": ply_problem, ".stl": stl_problem}.get(fmt.ext, lambda _path: None)(absolute)
+    if problem is not None:
+        raise InputError(f"not read: {problem}")
     try:
         if fmt.ext == ".blend":
-            bpy.ops.wm.open_mainfile(filepath=absolute, load_ui=False)
+            bpy.ops.wm.open_mainfile(filepath=absolute, load_ui=False,
+                                     **_supported(bpy.ops.wm.open_mainfile,
+                                                  {"use_scripts": False}))
+            to_object_mode(notes)
             return
         op = _operator_for(fmt, "import")
         reset_scene()
@@ -153,13 +167,50 @@ def read_input(path):
         raise InputError(f"cannot read it: {operator_message(error)}") from None
 
 
-def choose_objects(names):
+def to_object_mode(notes=None):
+    """Leave Edit, Sculpt, Weight Paint ... Mode (a file saved in it opens in it).
+
+    Every object of the view layer in another mode is switched, the active one
+    first; ``notes`` receives what was switched.
+    """
+    view_layer = bpy.context.view_layer
+    pending = [obj for obj in view_layer.objects if obj.mode != 'OBJECT']
+    active = view_layer.objects.active
+    if active is not None and active in pending:
+        pending.remove(active)
+        pending.insert(0, active)
+    switched = []
+    for obj in pending:
+        if obj.mode == 'OBJECT':  # left with the active one (multi-object editing)
+            continue
+        mode = obj.mode
+        with bpy.context.temp_override(active_object=obj, object=obj,
+                                       selected_objects=[obj], view_layer=view_layer):
+            bpy.ops.object.mode_set(mode='OBJECT')
+        switched.append(f"'{obj.name}' ({mode.replace('_', ' ').title()})")
+    view_layer.objects.active = active
+    if switched and notes is not None:
+        notes.append(f"switched to Object Mode: {', '.join(switched)}")
+
+
+def bone_shapes():
+    """Mesh objects drawn as bone shapes (``pose_bone.custom_shape``): rig widgets, not
+    models (the glTF importer makes one, unless told not to)."""
+    return {bone.custom_shape.name for obj in bpy.data.objects if obj.type == 'ARMATURE'
+            and obj.pose is not None for bone in obj.pose.bones
+            if bone.custom_shape is not None}
+
+
+def choose_objects(names, notes=None):
     """The mesh objects to subdivide.
 
     Parameters
     ----------
     names : list of str or None
-        ``--objects``; None for every mesh object of the view layer.
+        ``--objects``; None for every mesh object of the view layer (hidden ones
+        too: they are written), except the bone shapes of rigs.
+    notes : list, optional
+        Receives a text naming the bone shapes left out.
 
     Raises
     ------
@@ -168,6 +219,12 @@ def choose_objects(names):
     view_layer = bpy.context.view_layer
     meshes = [obj for obj in view_layer.objects if obj.type == 'MESH']
     if names is None:
+        shapes = bone_shapes()
+        left_out = [obj.name for obj in meshes if obj.name in shapes]
+        meshes = [obj for obj in meshes if obj.name not in shapes]
+        if left_out and notes is not None:
+            notes.append(f"left out {_plural(len(left_out), 'bone shape')} of a rig: "
+                         f"{', '.join(left_out)} (name them with --objects to subdivide them)")
         if not meshes:
             raise InputError("no mesh objects to subdivide")
         return meshes
@@ -186,9 +243,13 @@ def choose_objects(names):
     return chosen
 
 
-def count_faces(objects):
-    """Faces of the objects' meshes, each mesh counted once."""
-    meshes = {obj.data.as_pointer(): obj.data for obj in objects}
+def count_faces(objects, sources=False):
+    """Faces of the objects' meshes, each mesh counted once; with ``sources``, of the
+    meshes a run reads (an object's cage, where it has one)."""
+    meshes = {}
+    for obj in objects:
+        mesh = (obj.subdivision_shading.cage or obj.data) if sources else obj.data
+        meshes[mesh.as_pointer()] = mesh
     return sum(len(mesh.polygons) for mesh in meshes.values())
 
 
@@ -445,11 +506,16 @@ def process(conversion, request, say):
     if conversion.problem is not None:
         raise InputError(conversion.problem)
     start = time.perf_counter()
+    notes = []
     if conversion.source is not None:
         say("reading")
-        read_input(conversion.source)
-    objects = choose_objects(request.objects)
-    faces_in = count_faces(objects)
+        read_input(conversion.source, notes)
+    else:
+        to_object_mode(notes)
+    objects = choose_objects(request.objects, notes)
+    for note in notes:
+        say(f"note: {note}")
+    faces_in = count_faces(objects, sources=True)
     read_time = time.perf_counter() - start
     found = f"{_plural(len(objects), 'object')} ({faces_in} faces)"
     if conversion.source is not None:
@@ -457,8 +523,11 @@ def process(conversion, request, say):
     say(f"{found}; subdividing")
     names = [obj.name for obj in objects]
     subdivide_objects(objects, request.options)
+    warnings = [text for level, text in run.LAST_RUN.reports if level == 'WARNING']
+    for text in warnings:
+        say(f"warning: {text}")
     objects = [bpy.data.objects[name] for name in names]
-    faces_out = count_faces(objects)
+    faces_in, faces_out = run.LAST_RUN.faces_in, run.LAST_RUN.faces_out
     subdivided = time.perf_counter()
     say(f"subdivided in {subdivided - start - read_time:.2f} s; writing {conversion.output}")
     write_output(conversion.output, objects)
@@ -467,8 +536,10 @@ def process(conversion, request, say):
     warning = normals_warning(conversion.output, objects)
     if warning is not None:
         say(f"warning: {warning}")
-    return (f"{_plural(len(objects), 'object')}, {faces_in} -> {faces_out} faces, "
-            f"{end - start:.2f} s -> {conversion.output}")
+        warnings.append(warning)
+    hint = f", {_plural(len(warnings), 'warning')} above" if warnings else ""
+    return (f"{_plural(run.LAST_RUN.n_objects, 'object')}, {faces_in} -> {faces_out} faces"
+            f"{hint}, {end - start:.2f} s -> {conversion.output}")
 
 
 def run_command(argv):

@@ -232,3 +232,154 @@ def test_a_pattern_matching_nothing_says_so_whatever_its_extension(cli, capsys, 
     assert cli.execute(["-o", str(tmp_path / "out"), pattern]) == 1
     assert (f"subdivision_shading: [1/1] {pattern}: error: no file matches this pattern"
             in error_lines(capsys.readouterr().err))
+
+
+# --- 4. every object written, whatever its visibility; true counts (8b) --------------
+
+def save_scene_with_hidden_objects(path):
+    """Five cubes: shown, hidden (the eye), disabled in viewports (the monitor),
+    unselectable, and in a hidden collection."""
+    save_blend_with_cubes(path, "Shown", "Hidden", "Off", "Locked", "Tucked")
+    objects = bpy.data.objects
+    objects["Hidden"].hide_set(True)
+    objects["Off"].hide_viewport = True
+    objects["Locked"].hide_select = True
+    tucked = bpy.data.collections.new("Tucked away")
+    bpy.context.scene.collection.children.link(tucked)
+    for collection in list(objects["Tucked"].users_collection):
+        collection.objects.unlink(objects["Tucked"])
+    tucked.objects.link(objects["Tucked"])
+    tucked.hide_viewport = True
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+
+
+def test_hidden_and_unselectable_objects_are_written_to_obj(cli, capsys, tmp_path):
+    scene = tmp_path / "scene.blend"
+    save_scene_with_hidden_objects(scene)
+    out = tmp_path / "out.obj"
+    assert cli.execute(["-o", str(out), str(scene)]) == 0
+    assert n_faces(out) == 5 * 96
+    names = [line.split()[1] for line in out.read_text().splitlines() if line.startswith("o ")]
+    assert sorted(names) == ["Hidden", "Locked", "Off", "Shown", "Tucked"]
+    assert "5 objects, 30 -> 480 faces" in capsys.readouterr().err
+
+
+def test_hidden_objects_are_written_to_ply(cli, tmp_path):
+    scene = tmp_path / "scene.blend"
+    save_scene_with_hidden_objects(scene)
+    out = tmp_path / "out.ply"
+    assert cli.execute(["-o", str(out), str(scene)]) == 0
+    header = out.read_bytes().split(b"end_header")[0].decode()
+    assert "element face 480" in header
+
+
+def test_hidden_objects_are_written_to_glb(tmp_path):
+    import json
+    import struct
+    scene, out = tmp_path / "scene.blend", tmp_path / "out.glb"
+    save_scene_with_hidden_objects(scene)
+    child(f"""
+        assert cli.execute(["-o", {str(out)!r}, {str(scene)!r}]) == 0
+    """)
+    data = out.read_bytes()
+    (length,) = struct.unpack("<I", data[12:16])
+    document = json.loads(data[20:20 + length])
+    assert sorted(node["name"] for node in document["nodes"]) == [
+        "Hidden", "Locked", "Off", "Shown", "Tucked"]
+
+
+def test_only_hidden_objects_still_replace_the_old_file(cli, tmp_path):
+    scene = tmp_path / "scene.blend"
+    save_blend_with_cubes(scene, "Hidden")
+    bpy.data.objects["Hidden"].hide_set(True)
+    bpy.ops.wm.save_as_mainfile(filepath=str(scene))
+    out = tmp_path / "out.obj"
+    out.write_text(OLD)
+    assert cli.execute(["-o", str(out), str(scene)]) == 0
+    assert n_faces(out) == 96
+
+
+def test_visibility_is_as_it_was_after_writing(cli, tmp_path):
+    scene = tmp_path / "scene.blend"
+    save_scene_with_hidden_objects(scene)
+    bpy.ops.wm.open_mainfile(filepath=str(scene))
+    assert cli.execute(["-o", str(tmp_path / "out.obj")]) == 0
+    objects = bpy.data.objects
+    assert objects["Hidden"].hide_get() and objects["Off"].hide_viewport
+    assert objects["Locked"].hide_select and bpy.data.collections["Tucked away"].hide_viewport
+
+
+def test_the_summary_counts_the_faces_read_from_the_cage(cli, capsys, tmp_path):
+    scene = tmp_path / "scene.blend"
+    save_blend_with_cubes(scene, "Alpha")
+    assert cli.execute(["--save", "--levels", "1", str(scene)]) == 0
+    capsys.readouterr()
+    assert cli.execute(["--save", "--levels", "2", str(scene)]) == 0
+    err = capsys.readouterr().err
+    assert "1 object (6 faces) read" in err and "1 object, 6 -> 96 faces" in err
+
+
+def test_operator_warnings_reach_the_command_s_messages(cli, capsys, tmp_path):
+    source = tmp_path / "loose.obj"
+    source.write_text(CUBE_OBJ + "l 1 7\n")  # a loose edge: dropped, with a WARNING
+    assert cli.execute(["-o", str(tmp_path / "out.obj"), str(source)]) == 0
+    lines = command_lines(capsys.readouterr().err)
+    assert any(line.endswith("warning: 'Cube': not carried over: 1 loose edge")
+               for line in lines)
+    assert ", 1 warning above, " in lines[-1]
+
+
+def test_a_gltf_rig_s_bone_shape_is_neither_subdivided_nor_counted(tmp_path):
+    rig, out = tmp_path / "rig.glb", tmp_path / "out.glb"
+    result = child(f"""
+        bpy.ops.mesh.primitive_cube_add()
+        body = bpy.context.object
+        body.name = "Body"
+        bpy.ops.object.armature_add()
+        armature = bpy.context.object
+        body.parent = armature
+        modifier = body.modifiers.new("rig", 'ARMATURE')
+        modifier.object = armature
+        group = body.vertex_groups.new(name="Bone")
+        group.add(list(range(8)), 1.0, 'REPLACE')
+        bpy.ops.export_scene.gltf(filepath={str(rig)!r}, export_format='GLB')
+        assert cli.execute(["-o", {str(out)!r}, {str(rig)!r}]) == 0
+        print("MESHES", sorted(o.name for o in bpy.data.objects if o.type == 'MESH'))
+    """)
+    assert "1 object, 12 -> 144 faces" in result.stderr  # glTF has triangles
+    assert "MESHES ['Body']" in result.stdout
+
+
+# --- 5. files saved in another mode --------------------------------------------------
+
+@pytest.mark.parametrize("mode", ["EDIT", "SCULPT", "WEIGHT_PAINT", "VERTEX_PAINT"])
+def test_a_blend_saved_in_another_mode_is_switched_to_object_mode(cli, capsys, tmp_path, mode):
+    scene = tmp_path / "scene.blend"
+    bpy.ops.mesh.primitive_cube_add()
+    bpy.ops.object.mode_set(mode=mode)
+    bpy.ops.wm.save_as_mainfile(filepath=str(scene))
+    bpy.ops.wm.read_homefile(use_empty=True)
+    out = tmp_path / "out.obj"
+    assert cli.execute(["-o", str(out), str(scene)]) == 0
+    assert n_faces(out) == 96
+    assert "switched to Object Mode: 'Cube'" in capsys.readouterr().err
+
+
+# --- 7. no code from the inputs -------------------------------------------------------
+
+def test_a_blend_input_s_scripts_do_not_run_even_with_auto_run_on(cli, tmp_path):
+    marker, scene = tmp_path / "ran.txt", tmp_path / "scene.blend"
+    bpy.ops.mesh.primitive_cube_add()
+    text = bpy.data.texts.new("startup.py")
+    text.write(f"open({str(marker)!r}, 'w').write('ran')\n")
+    text.use_module = True  # a registered script: runs on load when scripts may run
+    bpy.ops.wm.save_as_mainfile(filepath=str(scene))
+    bpy.ops.wm.read_homefile(use_empty=True)
+    paths = bpy.context.preferences.filepaths
+    before = paths.use_scripts_auto_execute
+    paths.use_scripts_auto_execute = True
+    try:
+        assert cli.execute(["-o", str(tmp_path / "out.obj"), str(scene)]) == 0
+    finally:
+        paths.use_scripts_auto_execute = before
+    assert not marker.exists()
