@@ -32,9 +32,12 @@ def draw_essentials(layout, props):
 
 
 def draw_subdivision(layout, props):
-    """Geometry, boundary and UV rules, creases and sharp edges."""
+    """Geometry, the limit surface, boundary and UV rules, creases and sharp edges."""
     col = layout.column()
     col.prop(props, "geometry")
+    row = col.row()
+    row.active = props.scheme != 'BUTTERFLY'  # Butterfly interpolates: already on its limit
+    row.prop(props, "use_limit_surface", text="Limit Surface")
     row = col.row()
     row.active = props.scheme == 'CATMULL_CLARK'
     row.prop(props, "boundary_smooth", text="Boundary")

@@ -47,7 +47,7 @@ def fan_of_three_faces():
 SETTING_NAMES = (
     "scheme", "levels", "normal_level", "normal_weighting", "averaging",
     "spherical_tolerance", "spherical_iterations", "blend_source",
-    "blend_attribute", "blend_interpolation", "blend_factor",
+    "blend_attribute", "blend_interpolation", "blend_factor", "use_limit_surface",
     "boundary_smooth", "uv_smooth", "use_creases", "use_sharp_edges", "geometry",
     "store_blend_weights",
     "visualize",
