@@ -33,8 +33,8 @@ import numpy as np
 
 from .clock import Clock
 from .errors import SubdivisionError, first_indices
-from .normals import (linear_average, normal_warnings, normalize, opposed_rows,
-                      spherical_average, vertex_normals_checked)
+from .normals import (flipped_faces, flipped_warning, linear_average, normal_warnings,
+                      normalize, opposed_rows, spherical_average, vertex_normals_checked)
 from .plan import Plan, as_vertex_values, carry_blend_weights
 from .result import SubdivisionResult
 from .settings import Settings
@@ -154,7 +154,7 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
     if p.shape[0] != plan.n_input_verts:
         raise SubdivisionError(
             f"positions must have shape ({plan.n_input_verts}, 3) for this plan; got {p.shape}")
-    p = plan.per_vertex(p)
+    p = base_positions = plan.per_vertex(p)
     clock = Clock(timings)
     flat = settings.geometry == "FLAT"
     with clock("normals"):
@@ -199,13 +199,22 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
         subdivided_normals=normals, _surface=None, blend_weights=b,
         face_origin=plan.face_origin, levels=plan.levels, settings=settings,
         spherical_iterations=iterations, plan=plan,
-        warnings=plan.cleaned.warnings + normal_warnings(n_opposed, n_cancelled, undefined),
+        warnings=plan.cleaned.warnings + normal_warnings(n_opposed, n_cancelled, undefined)
+        + _flip_warnings(plan, settings, base_positions, p),
         sharp_edges=None if plan.sharp is None else plan.sharp.sharp_edges,
         refined_positions=refined)
     if defer_surface:
         return result
     with clock("surface"):
         return result.finish()
+
+
+def _flip_warnings(plan, settings, base_positions, positions):
+    """Butterfly's faces turned inside out, as a warning (:func:`.normals.flipped_faces`)."""
+    if settings.scheme != "BUTTERFLY" or settings.geometry == "FLAT":
+        return []
+    n = flipped_faces(plan.base, base_positions, plan.levels, positions)
+    return flipped_warning(n, plan.final.n_faces)
 
 
 def _average_normals(table, coarse, settings):

@@ -139,3 +139,13 @@ def test_quads_are_counted_too():
     reversed_faces = np.concatenate([cv[a:b][::-1] for a, b in zip(fo[:-1], fo[1:])])
     assert flipped_faces(Topology(len(p), reversed_faces, fo), p, r.levels,
                          r.positions) == r.n_faces
+
+
+def test_butterfly_reports_its_inside_out_faces_in_the_result_warnings():
+    p, cv, fo = jittered_grid()
+    r = refined(p, cv, fo, scheme="BUTTERFLY", levels=2)
+    (text,) = [w for w in r.warnings if "inside out" in w]
+    assert f"{brute_force_flips(p, cv, fo, r)} of {r.n_faces} faces inside out" in text
+    assert not any("inside out" in w for w in refined(p, cv, fo, scheme="LOOP", levels=2).warnings)
+    assert not any("inside out" in w for w in refined(p, cv, fo, scheme="BUTTERFLY", levels=2,
+                                                       geometry="FLAT").warnings)
