@@ -704,11 +704,12 @@ def ply_problem(path, size=None):
         return str(getattr(error, "strerror", None) or error)
     size = os.path.getsize(path) if size is None else size
     body = size - header_bytes
+    claims = ", ".join(f"{count:,} {name}" for name, count, _ in elements)
     if fmt == "ascii":
         claimed = sum(count for _, count, _ in elements)
         if claimed > body // 2 + 1:  # every element needs a value and a line end
-            return (f"the header claims {claimed:,} elements, but the file has room for "
-                    f"{max(body, 0) // 2:,}")
+            return (f"the header claims {claims}, but the file has room for "
+                    f"{max(body, 0) // 2:,} lines")
         return None
     needed = 0
     for name, count, properties in elements:
@@ -724,7 +725,6 @@ def ply_problem(path, size=None):
                 return f"unknown PLY type '{kind}' in element '{name}'"
         needed += per * count
     if needed > body:
-        claims = ", ".join(f"{count:,} {name}" for name, count, _ in elements)
         return (f"the header claims {claims} ({needed:,} bytes at least), but the file "
                 f"has {max(body, 0):,} bytes after it")
     return None

@@ -383,3 +383,47 @@ def test_a_blend_input_s_scripts_do_not_run_even_with_auto_run_on(cli, tmp_path)
     finally:
         paths.use_scripts_auto_execute = before
     assert not marker.exists()
+
+
+# --- 2. an input that would crash Blender's importer --------------------------------
+
+def huge_ply(path, binary=True):
+    """A PLY whose header claims 2**31 - 1 vertices but holds one: Blender's importer
+    tries to allocate them all and crashes the process (SIGSEGV)."""
+    import struct
+    fmt = "binary_little_endian" if binary else "ascii"
+    header = (f"ply\nformat {fmt} 1.0\nelement vertex 2147483647\nproperty float x\n"
+              "property float y\nproperty float z\nelement face 1\n"
+              "property list uchar uint vertex_indices\nend_header\n").encode()
+    body = (struct.pack("<3f", 0, 0, 0) + bytes([3]) + struct.pack("<3I", 0, 0, 0) if binary
+            else b"0 0 0\n3 0 0 0\n")
+    path.write_bytes(header + body)
+    return path
+
+
+@pytest.mark.parametrize("binary", [True, False], ids=["binary", "ascii"])
+def test_a_ply_header_claiming_too_much_fails_only_that_input(tmp_path, binary):
+    (tmp_path / "in").mkdir()
+    bad = huge_ply(tmp_path / "in" / "huge.ply", binary)
+    good = write_cube(tmp_path / "in" / "good.obj")
+    out = tmp_path / "out"
+    result = child(f"""
+        print("EXIT", cli.execute(["-o", {str(out)!r}, {str(bad)!r}, {str(good)!r}]))
+    """)
+    assert "EXIT 1" in result.stdout
+    assert n_faces(out / "good.obj") == 96
+    lines = command_lines(result.stderr)
+    assert any(line.startswith(f"subdivision_shading: [1/2] {bad}: error: not read: the "
+                               f"header claims 2,147,483,647 vertex") for line in lines)
+
+
+@pytest.mark.parametrize("ascii_format", [False, True], ids=["binary", "ascii"])
+def test_a_ply_blender_wrote_passes_the_header_check(cli, tmp_path, ascii_format):
+    from subdivision_shading import cli_options
+    bpy.ops.mesh.primitive_monkey_add()
+    path = tmp_path / "monkey.ply"
+    bpy.ops.wm.ply_export(filepath=str(path), ascii_format=ascii_format)
+    assert cli_options.ply_problem(str(path)) is None
+    out = tmp_path / "out.obj"
+    assert cli.execute(["--levels", "1", "-o", str(out), str(path)]) == 0
+    assert n_faces(out) == 1968  # Catmull-Clark: one quad per corner of the 500 faces
