@@ -25,7 +25,10 @@ The vertex's rule (smooth, crease, corner: :mod:`.creases`) is the one of the
 finest level, as OpenSubdiv's: an edge whose sharpness has not decayed to 0 by
 then counts as a crease.  Boundary edges are infinitely sharp; with
 ``boundary_smooth='PRESERVE_CORNERS'`` a boundary vertex of one face is a
-corner.  Vertices in no face stay.
+corner.  Vertices in no face stay.  One departure from OpenSubdiv: a smooth
+Catmull-Clark vertex of two faces takes the general mask (n = 2), which is
+where refinement takes it (and where Blender's modifier puts it), while
+``Far::PrimvarRefiner::Limit`` leaves it in place.
 
 The subdivided normals of Alexa & Boubekeur (2008, §3) are a field refined with
 the same masks as positions, so its limit is given by the same limit mask
@@ -101,8 +104,6 @@ def limit_rules(topo, scheme, boundary_smooth="ALL", edge_sharpness=None,
     if scheme == "CATMULL_CLARK" and boundary_smooth == "PRESERVE_CORNERS":
         vs[topo.boundary_vert & (topo.vert_face_count == 1)] = np.inf
     rule = vertex_rules(topo, np.where(sharp, np.inf, 0.0), vs)
-    if scheme == "CATMULL_CLARK":  # OpenSubdiv: a smooth vertex of two faces takes the
-        rule[(rule == SMOOTH) & (topo.vert_face_count == 2)] = CORNER  # corner masks
     return rule, sharp
 
 
@@ -197,8 +198,11 @@ class LimitStencils:
     @cached_property
     def tangent_rule(self):
         """The rule of the tangent masks: :attr:`rule`, but the corner masks where
-        the faces around a vertex are not one fan (:func:`corner_ranks`)."""
+        the faces around a vertex are not one fan (:func:`corner_ranks`), and at
+        a smooth Catmull-Clark vertex of two faces (as OpenSubdiv has it)."""
         disk = self._ring_walk[2]
+        if self.scheme == "CATMULL_CLARK":  # two faces: the smooth tangents cancel out
+            disk = disk & ~((self.rule == SMOOTH) & (self.topo.vert_face_count == 2))
         return np.where(disk, self.rule, CORNER).astype(np.int8)
 
     @cached_property

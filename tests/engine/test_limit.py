@@ -239,6 +239,22 @@ def test_deeper_refinement_converges_to_the_limit(scheme, mesh):
     assert np.percentile(angles(r.surface_normals, deep_normals)[inside], 99) < 0.5
 
 
+def test_a_two_face_vertex_goes_where_refinement_takes_it():
+    # vertex 4 lies inside the square, in two quads only (as one of Suzanne's does):
+    # the general mask n/(n+5) with n = 2 is its limit; OpenSubdiv's Limit() keeps
+    # it in place instead (Blender's modifier agrees with us: test_limit_modifier.py)
+    p = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.6, 0.4, 0.3]], float)
+    from meshes import flat
+    cv, fo = flat([[0, 1, 2, 4], [0, 4, 2, 3]])
+    r = subdivide(p, cv, fo, levels=1)
+    deep = [subdivide(p, cv, fo, levels=k, use_limit_surface=False).positions[4]
+            for k in (4, 5, 6)]
+    gaps = [np.linalg.norm(d - r.positions[4]) for d in deep]
+    assert gaps[2] < 0.3 * gaps[1] < 0.09 * gaps[0]
+    assert np.linalg.norm(r.positions[4] - r.refined_positions[4]) > 10 * gaps[0]
+    assert np.all(np.isfinite(r.surface_normals))
+
+
 # --- against OpenSubdiv's Far::PrimvarRefiner::Limit ---------------------------------
 
 def crease_input(p, cv, fo, every, sharpness, corner_every=0):
