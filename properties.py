@@ -276,6 +276,12 @@ class SubdivisionShadingProperties(SettingsMixin, bpy.types.PropertyGroup):
         description="Signature of the last run's output data (a reblend keeps it)",
         options={'HIDDEN'},
     )
+    result_name: StringProperty(
+        name="Result Name",
+        description="Name of the mesh the last run wrote (another mesh given to the object "
+                    "is not overwritten, nor deleted by Restore Cage)",
+        options={'HIDDEN'},
+    )
     editing_cage: BoolProperty(
         name="Editing Cage",
         description="The object's cage is being edited (Edit Cage); Finish re-applies",
