@@ -31,6 +31,12 @@ BLEND_WEIGHTS_COLORS = "ss_blend_weights"
 NORMAL_ANGLE_COLORS = "ss_normal_angle"
 VISUALIZE_ATTRIBUTES = (BLEND_WEIGHTS_COLORS, NORMAL_ANGLE_COLORS)
 
+#: Attribute names a result has or may get: a vertex group of one of these names
+#: would clobber it (a run refuses such names before writing; so are internal
+#: ``.`` names and the mesh's own attribute and UV map names).
+RESERVED_NAMES = (POSITION, CUSTOM_NORMAL, MATERIAL_INDEX, SHARP_FACE, SHARP_EDGE, CREASE_EDGE,
+                  CREASE_VERT, BLEND_WEIGHTS_ATTRIBUTE, *VISUALIZE_ATTRIBUTES)
+
 # --- Enum items: (identifier, label, description) ------------------------------
 
 #: Label and tooltip of every choice, per setting, in the order the UI lists them.
