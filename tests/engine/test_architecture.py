@@ -21,6 +21,7 @@ LAYERS = (
     ("preferences", "compat"),  # Blender: preferences; version differences
     ("attributes", "cage", "visualize"),  # Blender data: carried data, cages, colours
     ("mesh_io",),  # a mesh read for the engine and its result written back
+    ("deform",),  # the deforming result: helper data and its Geometry Nodes modifier
     ("run",),  # a run: check, compute, write, Live
     ("properties",),  # the settings (Live re-applies through run)
     ("panels",),  # layout only
