@@ -132,6 +132,19 @@ VISUALIZE_ITEMS = (
      f"colour attribute \"{NORMAL_ANGLE_COLORS}\": blue = 0, red = the largest angle"),
 )
 
+#: How a run treats an object whose mesh deforms (deform.py), not an engine setting.
+DEFORM_MODE_ITEMS = (
+    ('STATIC', "Static",
+     "Subdivide the mesh itself; deformers then move the subdivided mesh (on Blender 4.5+ "
+     "its shading stays the rest pose's)"),
+    ('AUTO', "Auto",
+     "Follow the deformation when the object has deformers (an armature, a lattice, shape "
+     "keys, a deform or Geometry Nodes modifier), else Static"),
+    ('FOLLOW', "Follow",
+     "Keep the mesh as the cage and subdivide it after its deformers, every frame, with a "
+     "Geometry Nodes modifier (renders without the extension)"),
+)
+
 # --- Settings -------------------------------------------------------------------
 
 #: Every Subdivision Shading setting, in the order they are declared
@@ -143,6 +156,10 @@ SETTING_NAMES = (
     "blend_interpolation", "blend_factor", "use_limit_surface", "boundary_smooth", "uv_smooth",
     "use_creases", "use_sharp_edges", "geometry", "store_blend_weights", "visualize",
 )
+
+#: Settings declared beside the others until the panel lays them out
+#: (``properties.DeformMixin``); copied with them.
+DEFORM_SETTING_NAMES = ("deform_mode",)
 
 for _setting in _CHOICE_TEXT:  # fail at import, not in a menu, if they drift apart
     enum_items(_setting)

@@ -18,8 +18,8 @@ from bpy.props import (
     StringProperty,
 )
 
-from . import run
-from .names import BLEND_WEIGHTS_ATTRIBUTE, VISUALIZE_ITEMS, enum_items
+from . import deform, run
+from .names import BLEND_WEIGHTS_ATTRIBUTE, DEFORM_MODE_ITEMS, VISUALIZE_ITEMS, enum_items
 
 # Operator properties are not remembered between calls, so a script that
 # calls the operator with EXEC gets the defaults for what it leaves out
@@ -66,7 +66,34 @@ def _setting_changed(props, context):
         run.live_update(props.id_data, context)
 
 
-class SettingsMixin:
+def _cage_changed(props, _context):
+    """Update callback of ``cage``: Restore, Edit and Keep Result forget it, and an
+    object that no longer has its own mesh as cage loses the deforming result."""
+    deform.cage_changed(props.id_data)
+
+
+class DeformMixin:
+    """Settings of the deforming result (deform.py), shared by operator and object.
+
+    Declared apart from :class:`SettingsMixin` (and listed in
+    ``names.DEFORM_SETTING_NAMES``, not ``SETTING_NAMES``) until the panel
+    lays them out; :func:`run.copy_settings` copies them too.
+    """
+
+    deform_mode: EnumProperty(
+        name="Deform",
+        description=(
+            "How an object whose mesh deforms (armature, lattice, shape keys, modifiers) "
+            "is subdivided"
+        ),
+        items=DEFORM_MODE_ITEMS,
+        default='STATIC',
+        options=_OPTIONS,
+        update=_setting_changed,
+    )
+
+
+class SettingsMixin(DeformMixin):
     """The annotated Subdivision Shading properties, shared by operator and object."""
 
     scheme: EnumProperty(
@@ -260,6 +287,7 @@ class SubdivisionShadingProperties(SettingsMixin, bpy.types.PropertyGroup):
         name="Cage",
         description="The original mesh this object was subdivided from",
         options={'HIDDEN'},
+        update=_cage_changed,
     )
     result_digest: StringProperty(
         name="Result Digest",
