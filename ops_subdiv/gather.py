@@ -262,7 +262,6 @@ class GatherProgram:
         does not widen every row.
         """
         cap = self.cap
-        order = np.argsort(table.rows, kind="stable")
         counts = np.bincount(table.rows, minlength=table.n_rows)
         first = np.cumsum(counts) - counts
         by_count = np.argsort(counts, kind="stable")  # main row i is table row by_count[i]
@@ -275,25 +274,37 @@ class GatherProgram:
         groups = [(0, int(np.searchsorted(sorted_counts, cap, side="right")), True)]
         groups.append((groups[0][1], n, False))  # main rows that spill: summed later
         combines, offset = [], n
+        chunk_base, chunk_low = [0], [0]  # per chunk: its first program row, first main row
         for m in range(1, int(chunks.max()) if n else 1):
             lo = int(np.searchsorted(chunks, m, side="right"))  # rows with more than m chunks
             row_table.append(by_count[lo:])
             row_chunk.append(np.full(n - lo, m, dtype=INDEX))
             combines.append((start + lo, start + n, offset - lo))
+            chunk_base.append(offset)
+            chunk_low.append(lo)
             offset += n - lo
         if offset > n:  # the spilled parts: few rows, one block as wide as the widest
             groups.append((n, offset, False))
         row_table, row_chunk = np.concatenate(row_table), np.concatenate(row_chunk)
         row_entries = np.clip(counts[row_table] - row_chunk * cap, 0, cap)
-        slot_cols = [np.zeros(offset, dtype=np.int32) for _ in range(cap)]
-        slot_weights = [np.zeros(offset, dtype=np.float32) for _ in range(cap)]
-        entry_cols, entry_weights = cols[order], table.weights[order]
-        entry_start = first[row_table] + row_chunk * cap
-        for j in range(cap):
-            has = row_entries > j
-            where = entry_start[has] + j
-            slot_cols[j][has] = entry_cols[where]
-            slot_weights[j][has] = entry_weights[where]
+        # every entry, in row order (stable), to its slot and program row: one scatter
+        order = _stable_order(table.rows, table.n_rows)
+        rows = table.rows[order]
+        rank = np.arange(rows.size, dtype=INDEX) - first[rows]  # within its row
+        chunk, slot = np.divmod(rank, cap)
+        main = np.empty(n, dtype=INDEX)
+        main[by_count] = np.arange(n, dtype=INDEX)
+        program_row = main[rows]
+        if len(chunk_base) > 1:
+            program_row += (np.asarray(chunk_base, dtype=INDEX)[chunk]
+                            - np.asarray(chunk_low, dtype=INDEX)[chunk])
+        flat = slot * offset + program_row
+        slot_cols = np.zeros(cap * offset, dtype=np.int32)
+        slot_weights = np.zeros(cap * offset, dtype=np.float32)
+        slot_cols[flat] = cols[order]
+        slot_weights[flat] = table.weights[order]
+        slot_cols = list(slot_cols.reshape(cap, offset))
+        slot_weights = list(slot_weights.reshape(cap, offset))
         blocks = []
         for lo, hi, final in groups:
             if hi == lo:
@@ -390,6 +401,14 @@ def level_sharp_edges(plan, depth):
         inner = level.topology.n_edges - 2 * sharp.size
         sharp = np.concatenate([np.repeat(sharp, 2), np.zeros(inner, dtype=bool)])
     return sharp
+
+
+def _stable_order(rows, n_rows):
+    """``np.argsort(rows, kind='stable')`` as radix sorts of 16 bits at a time (linear)."""
+    order = np.argsort((rows & 0xFFFF).astype(np.uint16), kind="stable")
+    if n_rows > 1 << 16:
+        order = order[np.argsort((rows[order] >> 16).astype(np.uint16), kind="stable")]
+    return order
 
 
 def _common_width(table):

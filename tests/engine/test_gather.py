@@ -171,3 +171,12 @@ def test_the_program_refuses_a_plan_of_other_settings():
     plan = Plan(len(p), cv, fo, Settings(levels=2))
     with pytest.raises(ValueError):
         GatherProgram(plan, Settings(levels=3))
+
+
+def test_the_linear_stable_order_is_numpys_stable_argsort():
+    from ops_subdiv.gather import _stable_order
+    rng = np.random.default_rng(7)
+    for n_rows in (300, 70_000, 3_000_000):
+        rows = rng.integers(0, n_rows, size=200_000)
+        np.testing.assert_array_equal(_stable_order(rows, n_rows),
+                                      np.argsort(rows, kind="stable"))
