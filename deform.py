@@ -57,6 +57,8 @@ MODIFIER_NAME = "Subdivision Shading"
 GROUP_PREFIX = "Subdivision Shading: "
 #: An ID property on those node groups, so they are told from an artist's.
 GROUP_TAG = "subdivision_shading_deform"
+#: ID property of the shared gather groups, with the version of their layout.
+GATHER_TAG, GATHER_VERSION = "subdivision_shading_gather", 1
 
 #: Modifier types that move vertices without changing the topology.
 DEFORM_MODIFIERS = frozenset({
@@ -334,16 +336,6 @@ class _Tree:
                 self.link(value, socket)
         return node.outputs[0]
 
-    def int_add(self, a, value):
-        """``a + value`` as an integer field."""
-        node = self.node("FunctionNodeIntegerMath", operation='ADD') if hasattr(
-            bpy.types, "FunctionNodeIntegerMath") else None
-        if node is None:
-            return self.math('ADD', a, float(value))
-        self.link(a, node.inputs[0])
-        node.inputs[1].default_value = int(value)
-        return node.outputs[0]
-
     def compare_int(self, a, operation, value):
         node = self.node("FunctionNodeCompare", data_type='INT', operation=operation)
         a_socket, b_socket = [s for s in node.inputs if s.enabled and s.type == 'INT'][:2]
@@ -361,13 +353,16 @@ class _Tree:
             self.link(b, node.inputs[1])
         return node.outputs[0]
 
-    def part(self, number):
-        """Selection of the rows of one block of the tables (:func:`_parts`)."""
-        return self.compare_int(self.named(PART, 'INT'), 'EQUAL', int(number))
-
-    def extra(self, number):
-        """Selection of the rows of one combine or finish range (:func:`_parts`)."""
-        return self.compare_int(self.named(EXTRA_PART, 'INT'), 'EQUAL', int(number))
+    def step(self, kind, geometry, value=None, **inputs):
+        """A :func:`step_group` node on ``geometry`` with these input values."""
+        node = self.node("GeometryNodeGroup")
+        node.node_tree = step_group(kind)
+        self.link(geometry, node.inputs["Geometry"])
+        if value is not None:
+            self.link(value, node.inputs["Value"])
+        for key, given in inputs.items():
+            node.inputs[key].default_value = given
+        return node.outputs[0]
 
     def store(self, geometry, name, value, data_type='FLOAT_VECTOR', domain='POINT',
               selection=None):
@@ -428,6 +423,45 @@ def _normal_field(tree, weighting, domain):
     return tree.vector('NORMALIZE', tree.on_domain(normal, 'FACE'))
 
 
+def gather_group(width, domain='POINT'):
+    """The node group that gathers ``sum_j w_j * x[c_j]`` for ``j < 1 ... width``.
+
+    Inputs: the geometry to gather from and the vector field ``x`` on its
+    ``domain``; output ``k``: the sum of the first ``k + 1`` slots, each slot
+    the attributes ``c{j}`` (where) and ``w{j}`` (weight, read as (w, w, w))
+    of the context's rows.  Built once per width and domain and shared (its
+    name starts with a dot, so the Add menu does not list it).
+    """
+    name = f".Subdivision Shading Gather {width} {domain.lower()}"
+    group = bpy.data.node_groups.get(name)
+    if group is not None and group.get(GATHER_TAG) == GATHER_VERSION:
+        return group
+    if group is None:
+        group = bpy.data.node_groups.new(name, 'GeometryNodeTree')
+    group.nodes.clear()
+    group.interface.clear()
+    group[GATHER_TAG] = GATHER_VERSION
+    group.interface.new_socket("Geometry", in_out='INPUT', socket_type='NodeSocketGeometry')
+    group.interface.new_socket("Value", in_out='INPUT', socket_type='NodeSocketVector')
+    for j in range(width):
+        group.interface.new_socket(f"Sum {j + 1}", in_out='OUTPUT', socket_type='NodeSocketVector')
+    tree = _Tree(group)
+    group_in, group_out = tree.node("NodeGroupInput"), tree.node("NodeGroupOutput")
+    total = None
+    for j in range(width):
+        gathered = tree.sample(group_in.outputs[0], group_in.outputs[1],
+                               tree.named(f"c{j}", 'INT'), domain=domain)
+        node = tree.node("ShaderNodeVectorMath", operation='MULTIPLY_ADD' if j else 'MULTIPLY')
+        tree.link(gathered, node.inputs[0])
+        tree.link(tree.named(f"w{j}", 'FLOAT'), node.inputs[1])
+        if j:
+            tree.link(total, node.inputs[2])
+        total = node.outputs["Vector"]
+        tree.link(total, group_out.inputs[j])
+    tree.lay_out()
+    return group
+
+
 def _parts(program):
     """Number the parts of the tables that the tree selects.
 
@@ -474,29 +508,88 @@ def _run_stage(tree, parts, rows, stage, source, value, name, normalized=False,
     """
     _, spans, ranges, _ = parts
     width = max(block.width for block in stage.blocks)
-    sums = [tree.zero()]
-    for j in range(width):  # sum_j w_j * x[c_j], a float weight read as (w, w, w)
-        gathered = tree.sample(source, value, tree.named(f"c{j}", 'INT'), domain=domain)
-        node = tree.node("ShaderNodeVectorMath", operation='MULTIPLY' if j == 0 else 'MULTIPLY_ADD')
-        tree.link(gathered, node.inputs[0])
-        tree.link(tree.named(f"w{j}", 'FLOAT'), node.inputs[1])
-        if j:
-            tree.link(sums[-1], node.inputs[2])
-        sums.append(node.outputs["Vector"])
+    gather = tree.node("GeometryNodeGroup")
+    gather.node_tree = gather_group(width, domain)
+    tree.link(source, gather.inputs[0])
+    tree.link(value, gather.inputs[1])
+    sums = [tree.zero()] + [gather.outputs[j] for j in range(width)]
     for block in stage.blocks:
-        total = sums[block.width]
-        if normalized and block.final:
-            total = tree.vector('NORMALIZE', total)
-        rows = tree.store(rows, name, total, selection=tree.part(spans[block.start, block.stop]))
+        rows = tree.step("store", rows, sums[block.width], Name=name,
+                         Part=spans[block.start, block.stop],
+                         Normalize=bool(normalized and block.final))
     for start, stop, offset in stage.combines:
-        other = tree.sample(rows, tree.named(name, 'FLOAT_VECTOR'),
-                            tree.int_add(tree.index(), offset))
-        rows = tree.store(rows, name, tree.vector('ADD', tree.named(name, 'FLOAT_VECTOR'), other),
-                          selection=tree.extra(ranges[start, stop]))
+        rows = tree.step("spill", rows, Name=name, Part=ranges[start, stop], Offset=int(offset))
     if normalized and stage.finish is not None:
-        rows = tree.store(rows, name, tree.vector('NORMALIZE', tree.named(name, 'FLOAT_VECTOR')),
-                          selection=tree.extra(ranges[tuple(stage.finish)]))
+        rows = tree.step("finish", rows, Name=name, Part=ranges[tuple(stage.finish)])
     return rows
+
+
+#: The steps a stage takes on the tables, as shared node groups: what each stores.
+STEPS = {
+    "store": "the value (normalized if asked) on the rows of one block",
+    "spill": "each row of a combine range plus the row Offset further on",
+    "finish": "the rows of a finish range normalized",
+}
+
+
+def step_group(kind):
+    """The shared node group of one step (:data:`STEPS`) on the tables' rows."""
+    if kind not in STEPS:
+        raise ValueError(f"unknown step {kind!r}")
+    name = f".Subdivision Shading {kind.title()}"
+    group = bpy.data.node_groups.get(name)
+    if group is not None and group.get(GATHER_TAG) == GATHER_VERSION:
+        return group
+    if group is None:
+        group = bpy.data.node_groups.new(name, 'GeometryNodeTree')
+    group.nodes.clear()
+    group.interface.clear()
+    group[GATHER_TAG] = GATHER_VERSION
+    new = group.interface.new_socket
+    new("Geometry", in_out='INPUT', socket_type='NodeSocketGeometry')
+    if kind == "store":
+        new("Value", in_out='INPUT', socket_type='NodeSocketVector')
+    new("Name", in_out='INPUT', socket_type='NodeSocketString')
+    new("Part", in_out='INPUT', socket_type='NodeSocketInt')
+    if kind == "store":
+        new("Normalize", in_out='INPUT', socket_type='NodeSocketBool')
+    if kind == "spill":
+        new("Offset", in_out='INPUT', socket_type='NodeSocketInt')
+    new("Geometry", in_out='OUTPUT', socket_type='NodeSocketGeometry')
+    tree = _Tree(group)
+    group_in, group_out = tree.node("NodeGroupInput"), tree.node("NodeGroupOutput")
+    given = {socket.name: socket for socket in group_in.outputs if socket.name}
+    part = tree.node("GeometryNodeInputNamedAttribute", data_type='INT')
+    part.inputs["Name"].default_value = PART if kind == "store" else EXTRA_PART
+    selection = tree.compare_int(part.outputs["Attribute"], 'EQUAL', given["Part"])
+    current = tree.node("GeometryNodeInputNamedAttribute", data_type='FLOAT_VECTOR')
+    tree.link(given["Name"], current.inputs["Name"])
+    current = current.outputs["Attribute"]
+    if kind == "store":
+        switch = tree.node("GeometryNodeSwitch", input_type='VECTOR')
+        tree.link(given["Normalize"], switch.inputs["Switch"])
+        tree.link(given["Value"], switch.inputs["False"])
+        tree.link(tree.vector('NORMALIZE', given["Value"]), switch.inputs["True"])
+        value = switch.outputs[0]
+    elif kind == "spill":
+        shifted = tree.node("FunctionNodeIntegerMath", operation='ADD') if hasattr(
+            bpy.types, "FunctionNodeIntegerMath") else tree.node("ShaderNodeMath",
+                                                                 operation='ADD')
+        tree.link(tree.index(), shifted.inputs[0])
+        tree.link(given["Offset"], shifted.inputs[1])
+        value = tree.vector('ADD', current, tree.sample(given["Geometry"], current,
+                                                        shifted.outputs[0]))
+    else:
+        value = tree.vector('NORMALIZE', current)
+    store = tree.node("GeometryNodeStoreNamedAttribute", data_type='FLOAT_VECTOR',
+                      domain='POINT')
+    tree.link(given["Geometry"], store.inputs["Geometry"])
+    tree.link(selection, store.inputs["Selection"])
+    tree.link(given["Name"], store.inputs["Name"])
+    tree.link(value, store.inputs["Value"])
+    tree.link(store.outputs[0], group_out.inputs[0])
+    tree.lay_out()
+    return group
 
 
 def build_tree(group, program, counts, settings, objects, all_flat, blend):
