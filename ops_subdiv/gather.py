@@ -36,6 +36,9 @@ from .topology import INDEX
 #: A group of rows with fewer than this share of a level's rows is padded into
 #: the next wider block instead of getting its own (fewer blocks to evaluate).
 SMALL_GROUP = 0.02
+#: ... and so does a group of fewer rows than this: every block costs an evaluator
+#: a pass of its own, which on a small mesh costs more than the padding saves.
+MIN_BLOCK_ROWS = 20_000
 
 
 @dataclass
@@ -423,8 +426,9 @@ def _block_widths(sorted_counts):
     """The width of every row's block, for rows sorted by entry count.
 
     Each distinct count is a block, except groups with fewer than
-    :data:`SMALL_GROUP` of the rows, which join the next wider block (their
-    extra slots get weight 0).  The widest group always keeps its own width.
+    :data:`SMALL_GROUP` of the rows or :data:`MIN_BLOCK_ROWS` rows, which join
+    the next wider block (their extra slots get weight 0).  The widest group
+    always keeps its own width.
     """
     n = sorted_counts.size
     if n == 0:
@@ -434,7 +438,7 @@ def _block_widths(sorted_counts):
     width = np.empty(values.size, dtype=INDEX)
     current = values[-1]
     for g in range(values.size - 1, -1, -1):
-        if sizes[g] >= SMALL_GROUP * n or g == values.size - 1:
+        if sizes[g] >= max(SMALL_GROUP * n, MIN_BLOCK_ROWS) or g == values.size - 1:
             current = values[g]
         width[g] = current
     return np.repeat(width, sizes)

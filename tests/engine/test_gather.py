@@ -123,7 +123,16 @@ def test_shared_rows_when_the_normals_use_the_positions_tables():
     assert program.n_rows == sum(stage.stop - stage.start for stage in program.positions)
 
 
-def test_blocks_cover_every_row_once_and_padding_is_small():
+def test_a_small_table_is_one_block():
+    s = Settings(levels=2)
+    p, cv, fo = cube()
+    program = GatherProgram(Plan(len(p), cv, fo, s), s)
+    assert [len(stage.blocks) for stage in program.positions] == [1] * len(program.positions)
+
+
+def test_blocks_cover_every_row_once_and_padding_is_small(monkeypatch):
+    import ops_subdiv.gather
+    monkeypatch.setattr(ops_subdiv.gather, "MIN_BLOCK_ROWS", 0)  # blocks as for a large mesh
     p, cv, fo = quad_grid(7, 5)
     p[:, 2] = np.sin(p[:, 0]) * np.cos(p[:, 1])
     s = Settings(levels=3)
@@ -145,6 +154,7 @@ def test_blocks_cover_every_row_once_and_padding_is_small():
     slots = sum(b.width * (b.stop - b.start) for st in program.positions for b in st.blocks)
     entries = sum(table.nnz for table in tables)
     assert slots <= entries * (1 + 2 * SMALL_GROUP * program.width)
+    assert max(len(stage.blocks) for stage in program.positions) > 1
 
 
 def test_rows_wider_than_most_spill_into_rows_added_afterwards():
