@@ -8,6 +8,8 @@
 #                                              python3 are on PATH; otherwise it is skipped)
 #   SUITES=sid bash tools/test_blender.sh      one Debian suite only
 #   KEEP=1 ...                                 keep the work folder (/tmp/ss-blender-tests.*)
+#   TIERS="package headless gui" ...           the tiers to run (default all three); without
+#                                              package and headless the zip is only installed
 #
 # The zip is built once (tools/build.sh), then for each Blender, with a temporary
 # BLENDER_USER_RESOURCES (the user's own configuration is never touched):
@@ -21,7 +23,9 @@
 #       exit codes 2 (bad command line) and 1 (a bad input); the files they wrote are
 #       checked by tests/binary/verify_cli.py
 #   (c) GUI: tests/binary/gui_driver.sh: Blender with a window under Xvfb, real input
-#       with xdotool (sidebar tab, Apply, Ctrl+Z, Ctrl+Shift+Z, F3); screenshots in
+#       with xdotool (sidebar tab, Apply, Ctrl+Z, Ctrl+Shift+Z, F3; the redo panel's
+#       Levels and one Ctrl+Z; Live on, Levels by Ctrl+Wheel, Ctrl+Z; Restore; the four
+#       sub-panels opened, their labels measured); screenshots in
 #       out/blender-tests/<version>/*.png
 # Every check prints PASS, FAIL, XFAIL (expected failure, not counted) or XPASS
 # (counted as failed); the closing line is "N passed, M failed", and the exit code is
@@ -109,6 +113,8 @@ test_one() {  # SUITE (empty with BLENDER)
     fi
     echo "=== Blender $V ($tag) ==="
 
+    local t_headless=0
+    if [[ " $TIERS " == *" package "* ]]; then
     # (a) install, enabled, disable, enable, remove, gone ---------------------------
     step a1-install "$REPO" --command extension install-file -r user_default -e "$ZIP"
     check "$V install-file -r user_default -e: exit 0" "$rc" "exit $rc: $(tail -n 3 "$LOG")"
@@ -135,6 +141,9 @@ print('ENABLED', m in bpy.context.preferences.addons, addon_utils.check(m))
     step a8-command-gone "$REPO" -b -c subdivision_shading --help
     [[ $rc != 0 ]] && grep -q 'Unrecognized command' "$LOG"
     check "$V after remove: -c subdivision_shading is an unknown command" $? "exit $rc: $(tail -n 2 "$LOG")"
+    fi
+
+    if [[ " $TIERS " == *" headless "* ]]; then
 
     # (b) headless: install again, then the README's commands ------------------------
     step b0-reinstall "$REPO" --command extension install-file -r user_default -e "$ZIP"
@@ -263,8 +272,16 @@ bpy.ops.wm.save_as_mainfile(filepath=bpy.data.filepath.replace('.blend', '_shade
 
     step b10-verify "$REPO" -b --python tests/binary/verify_cli.py -- "$CLI"
     collect "$LOG" "$V verify_cli.py"
-    local t_headless=$((SECONDS - t_start))
+    t_headless=$((SECONDS - t_start))
+    fi
 
+    [[ " $TIERS " == *" gui "* ]] || return 0
+    if [[ " $TIERS " != *" headless "* ]]; then  # the GUI tier needs it installed
+        step g0-install "$REPO" --command extension install-file -r user_default -e "$ZIP"
+        check "$V install-file for the GUI tier: exit 0" "$rc" "exit $rc: $(tail -n 3 "$LOG")"
+        step g0-state "$REPO" -b --python tests/binary/addon_state.py -- enabled gui-prefs
+        collect "$LOG" "$V addon_state before the GUI tier" "(installed)"
+    fi
     # (c) GUI ------------------------------------------------------------------------
     local shots=$REPO/out/blender-tests/$V run=$WORK/$tag/gui t_gui=$SECONDS
     mkdir -p "$shots" "$run"
@@ -289,6 +306,7 @@ bpy.ops.wm.save_as_mainfile(filepath=bpy.data.filepath.replace('.blend', '_shade
 }
 
 TIMINGS=()
+TIERS=${TIERS:-package headless gui}
 if [[ -n ${BLENDER:-} ]]; then
     test_one ""
 else
