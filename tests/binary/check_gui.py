@@ -115,6 +115,106 @@ check(bool(f3.get("faces_changed")) and f3.get("last_operator") == OPERATOR,
        **pick(f3, "faces_changed", "faces", "last_operator", "modifiers", "synced")},
       expected_failure=F3_EXPECTED_TO_FAIL and "07_f3_search" in reports)
 
+# --- after Apply: the redo panel, Live, Restore, the sub-panels ---------------------------
+
+# The Live status line ("Subdivision Shading: 1 mesh (1 object), 500 -> 7872 faces",
+# run.live_update via messages.summary_message) is wider than the sidebar: Blender
+# draws "Subdivision Shadi...500 -> 7872 faces".  The add-on's owners shorten it;
+# then set this to False (an XPASS fails the run until then).
+STATUS_LINE_EXPECTED_TO_FAIL = True
+
+level1 = corners  # Catmull-Clark: one face per corner of the input
+level2 = 4 * (corners or -1)
+
+hud = reports.get("08_redo_panel", {})
+check(bool(hud.get("hud_collapsed")) and hud.get("redo_panel_open") is True,
+      "08 redo panel (HUD): its header clicked, the panel drawn open",
+      pick(hud, "hud_collapsed", "header_clicked", "redo_panel_open", "hud_open", "clicked_apply"))
+check(bool(hud.get("levels_region_xy")),
+      "08 redo panel: Levels located (Ctrl+C copies each field's value; its right-click "
+      "menu sees button_prop 'levels')",
+      pick(hud, "levels_region_xy", "hud_scan", "hud_menus"))
+check(hud.get("faces_changed") and hud.get("levels_before") == 2 and hud.get("levels_after") == 1
+      and hud.get("faces") == level1 and hud.get("last_operator") == OPERATOR and hud.get("cage"),
+      f"08 redo panel: Levels 2 -> 1 typed there re-runs the operator ({level1} faces), cage kept",
+      pick(hud, "levels_before", "levels_after", "faces_before", *MESH_KEYS))
+check_undo("09_redo_undo", "09 ONE Ctrl+Z after the redo-panel change")
+
+live_on = reports.get("10_live_on", {})
+check(live_on.get("faces_applied") and live_on.get("live") is True
+      and live_on.get("faces") == level2 and bool(live_on.get("status"))
+      and live_on.get("cage") and live_on.get("positions_equal_applied") is True,
+      f"10 Live toggle clicked on: re-applied at once ({level2} faces, the same positions as "
+      "Apply), status line set, cage kept",
+      pick(live_on, "clicked", "live", "levels", "status", "faces", "cage",
+           "positions_equal_applied"))
+
+live_change = reports.get("11_live_levels", {})
+check(live_change.get("faces_followed") and live_change.get("levels") == 1
+      and live_change.get("faces") == level1 and live_change.get("live") is True
+      and live_change.get("status") not in (None, "", live_on.get("status"))
+      and live_change.get("cage") == live_on.get("cage"),
+      f"11 Live: Levels 2 -> 1 in the sidebar (real input), the mesh follows ({level1} faces), "
+      "new status",
+      pick(live_change, "method", "levels_region_xy", "levels", "faces", "status", "cage"))
+
+live_undo = reports.get("12_live_undo", {})
+same = ("faces", "vertices", "corners", "positions_sha1", "cage", "meshes", "status",
+        "custom_normals")
+differs = {k: [live_on.get(k), live_undo.get(k)] for k in same if live_on.get(k) != live_undo.get(k)}
+normal_diff = live_undo.get("max_corner_normal_diff_live_before")
+check(live_undo.get("faces_restored") and live_undo.get("levels") == 2
+      and live_undo.get("live") is True and live_undo.get("positions_equal_live_before") is True
+      and normal_diff == 0.0 and not differs,
+      "12 ONE Ctrl+Z after the Live change: Levels 2 and the mesh of before it, exactly "
+      "(positions, corner normals, cage, status)",
+      {"differs": differs, **pick(live_undo, "levels", "live", "faces",
+                                  "positions_equal_live_before",
+                                  "max_corner_normal_diff_live_before")})
+
+restore = reports.get("13_restore", {})
+check(bool(restore.get("restore_region_xy")),
+      "13 Restore located (Ctrl+Alt+Shift+P copies its Python command; its right-click "
+      "menu sees button_operator OBJECT_OT_subdivision_shading_restore_cage)",
+      pick(restore, "restore_region_xy", "scan", "menus"))
+check(restore.get("faces_restored") and restore.get("faces") == setup.get("faces")
+      and restore.get("vertices") == setup.get("vertices")
+      and restore.get("positions_equal_original") is True
+      and restore.get("positions_sha1") == setup.get("positions_sha1")
+      and restore.get("cage") is None and restore.get("meshes") == setup.get("meshes")
+      and restore.get("custom_normals") == setup.get("custom_normals"),
+      "13 Restore clicked: the original mesh (positions bit-identical), the cage gone",
+      pick(restore, "faces", "vertices", "positions_equal_original", "cage", "meshes",
+           "custom_normals", "last_operator"))
+
+subs = reports.get("14_sub_panels", {})
+sections = ["subdivision", "normals", "blend", "viewport"]
+check(sorted(subs.get("headers") or {}) == sorted(sections)
+      and sorted(subs.get("open") or []) == sorted(sections),
+      "14 sub-panels: Subdivision, Normals, Blend and Viewport opened by clicks on their headers",
+      pick(subs, "headers", "open", "start_open", "clicks"))
+check(subs.get("settings_unchanged") is True and subs.get("faces") == setup.get("faces"),
+      "14 sub-panels: no click changed a setting or the mesh",
+      pick(subs, "settings_unchanged", "faces"))
+fit = subs.get("fit") or {}
+labels = fit.get("labels") or []
+status_text = subs.get("status") or None
+clipped = [f"{item['text']!r} ({item['kind']}: {item['width']} px, {item['available']} px "
+           f"there, {item['spare']} spare)" for item in labels
+           if item["spare"] < 0 and item["text"] != status_text]
+check(bool(labels) and not clipped,
+      f"14 every label of the open panel fits the sidebar ({len(labels)} texts measured with "
+      "blf against the measured Levels field; the status line apart)",
+      {"clipped": clipped, **pick(fit, "field", "row_width", "ui_scale")} if labels
+      else "no measurement: the Levels field was not found")
+status_items = [item for item in labels if item["text"] == status_text]
+check(bool(status_items) and all(item["spare"] >= 0 for item in status_items),
+      "14 the Live status line fits the sidebar",
+      {"expected failure": "the status text is too long for the sidebar "
+       "(STATUS_LINE_EXPECTED_TO_FAIL)" if STATUS_LINE_EXPECTED_TO_FAIL else None,
+       "status": status_items or status_text},
+      expected_failure=STATUS_LINE_EXPECTED_TO_FAIL and bool(status_items))
+
 error = reports.get("error")
 check("99_done" in reports and error is None, "99 all steps ran",
       error["traceback"][-400:] if error else sorted(reports))
