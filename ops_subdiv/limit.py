@@ -42,15 +42,16 @@ Modified Butterfly interpolates: its vertices already lie on its surface, so
 it has no limit step (:data:`LIMIT_SCHEMES`).
 """
 
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
-from .creases import CORNER, CREASE, SMOOTH, vertex_rules
+from .creases import CORNER, CREASE, SHARPNESS_INFINITE, SMOOTH, vertex_rules
 from .loop import loop_beta
 from .normals import normalize, vertex_normals_checked
-from .stencils import StencilBuilder
-from .topology import INDEX
+from .schemes import SCHEMES
+from .stencils import StencilBuilder, StencilTable
+from .topology import INDEX, Topology
 
 #: The schemes whose vertices move to a limit (Butterfly interpolates).
 LIMIT_SCHEMES = ("LOOP", "CATMULL_CLARK")
@@ -127,16 +128,34 @@ class LimitStencils:
         Every vertex's rule (:func:`limit_rules`).
     tangents : (StencilTable, StencilTable)
         The two tangent masks (built on first use, see :meth:`surface_normals`).
+
+    Notes
+    -----
+    The masks of the finest level's rule are exact where that rule stays for
+    ever: smooth vertices without sharp edges, creases, corners.  A *dart*
+    (one infinitely sharp edge) and a vertex whose semi-sharp sharpness has
+    not decayed by the finest level change their masks level by level, so
+    their rows are found by refining on: the vertex's own ring of faces is
+    refined with the scheme until its sharpness is 0 (each step a small
+    matrix, :func:`ring_matrix`), and then takes the smooth masks, or, for
+    a dart, the eigenvectors of its ring's subdivision matrix (the limit is
+    the dominant left eigenvector, the tangents the two subdominant ones).
+    OpenSubdiv's ``Limit()`` takes the finest level's masks there instead;
+    Blender's modifier, whose patches isolate these vertices, agrees with
+    the refined-on rows as its quality rises.
     """
 
     def __init__(self, topo, scheme, boundary_smooth="ALL", edge_sharpness=None,
-                 vertex_sharpness=None):
+                 vertex_sharpness=None, levels=0):
         if scheme not in LIMIT_SCHEMES:
             raise ValueError(f"{scheme} has no limit masks (it interpolates)")
-        self.topo, self.scheme = topo, scheme
+        self.topo, self.scheme, self.boundary_smooth = topo, scheme, boundary_smooth
         self.rule, self.sharp = limit_rules(topo, scheme, boundary_smooth, edge_sharpness,
                                             vertex_sharpness)
-        self.position = self._position_table()
+        # sharpness from OpenSubdiv's infinite (10) on never decays to 0
+        self._infinite = SHARPNESS_INFINITE - levels
+        self._edge_sharpness, self._vertex_sharpness = edge_sharpness, vertex_sharpness
+        self.position = self._with_refined_rows(self._position_table(), 0)
 
     # -- positions ----------------------------------------------------------
     def _position_table(self):
@@ -174,6 +193,106 @@ class LimitStencils:
         b.add(rows, rows, 1.0)
         return b.build()
 
+    # -- darts and semi-sharp vertices: refined on ---------------------------
+    @cached_property
+    def refined_on(self):
+        """The vertices whose rows come from refining their ring on (see the Notes).
+
+        Returns
+        -------
+        verts : (k,) int
+        ring : (k, m) int
+            Each vertex's ring in OpenSubdiv's order: the vertex, its edge
+            neighbours by rank, then (Catmull-Clark) its faces' opposite
+            corners; -1 past a smaller ring's end.
+        masks : (3, k, m) float
+            Position, first and second tangent weights of the ring.
+        one_plane : (k,) bool
+            Whether the tangents are the surface's (not on an interior crease,
+            whose two sides keep the finest level's tangents).
+        """
+        topo = self.topo
+        empty = (np.zeros(0, dtype=INDEX), np.zeros((0, 1), dtype=INDEX), np.zeros((3, 0, 1)),
+                 np.zeros(0, dtype=bool))
+        if self._edge_sharpness is None and self._vertex_sharpness is None:
+            return empty
+        inf = self._infinite
+        es = (np.zeros(topo.n_edges) if self._edge_sharpness is None
+              else np.asarray(self._edge_sharpness, dtype=np.float64))
+        vs = (np.zeros(topo.n_verts) if self._vertex_sharpness is None
+              else np.asarray(self._vertex_sharpness, dtype=np.float64))
+        es = np.where(topo.boundary_edge | (es >= inf), np.inf, es)
+        ends = topo.edges.ravel()
+        n_inf = np.bincount(ends, weights=np.repeat(np.isinf(es), 2), minlength=topo.n_verts)
+        n_semi = np.bincount(ends, weights=np.repeat((es > 0) & np.isfinite(es), 2),
+                             minlength=topo.n_verts)
+        semi_v = (vs > 0) & (vs < inf)
+        # smooth, a dart or a crease in the end (no corner), but not settled here
+        boundary = topo.boundary_vert
+        candidates = (vs < inf) & (n_inf <= 2) & (topo.vert_face_count > 0) & (
+            (n_semi > 0) | semi_v | ((n_inf == 1) & ~boundary))
+        if self.scheme == "CATMULL_CLARK" and self.boundary_smooth == "PRESERVE_CORNERS":
+            candidates &= ~(boundary & (topo.vert_face_count == 1))  # pinned: they stay
+        if not candidates.any():
+            return empty
+        candidates &= self._ring_walk[2]  # one fan
+        verts = np.flatnonzero(candidates)
+        if verts.size == 0:
+            return empty
+        rank, _ = self.rings
+        cv, nxt, prv = topo.corner_verts, topo.corner_next, topo.corner_prev
+        c = np.flatnonzero(candidates[cv])
+        c = c[np.lexsort((rank[c], cv[c]))]  # by vertex, then counter-clockwise
+        n = topo.vert_face_count[verts]
+        on_boundary = boundary[verts]
+        n_edges = n + on_boundary
+        cc = self.scheme == "CATMULL_CLARK"
+        width = 1 + int(n_edges.max()) + (int(n.max()) if cc else 0)
+        ring = np.full((verts.size, width), -1, dtype=INDEX)
+        ring[:, 0] = verts
+        start = np.concatenate([[0], np.cumsum(n)[:-1]])
+        place = np.arange(c.size) - np.repeat(start, n)
+        row = np.repeat(np.arange(verts.size), n)
+        ring[row, 1 + place] = cv[nxt[c]]
+        last = c[start + n - 1]
+        ring[on_boundary, 1 + n[on_boundary]] = cv[prv[last[on_boundary]]]
+        if cc:
+            ring[row, 1 + np.repeat(n_edges, n) + place] = cv[nxt[nxt[c]]]
+        edge_r = np.full((verts.size, int(n_edges.max())), np.inf)
+        edge_r[row, place] = es[topo.corner_edge[c]]  # a boundary's last edge: infinite
+        vert_r = vs[verts]
+        masks = np.zeros((3, verts.size, width))
+        one_plane = np.zeros(verts.size, dtype=bool)
+        keys = {}
+        for i in range(verts.size):
+            key = (int(n[i]), bool(on_boundary[i]), tuple(edge_r[i, :n_edges[i]].tolist()),
+                   float(vert_r[i]))
+            keys.setdefault(key, []).append(i)
+        for (faces, at_boundary, sharpness, vertex), rows in keys.items():
+            m, plane = refined_on_masks(self.scheme, faces, at_boundary, sharpness, vertex,
+                                        self.boundary_smooth)
+            masks[:, rows, :m.shape[1]] = m[:, None, :]
+            one_plane[rows] = plane
+        return verts, ring, masks, one_plane
+
+    def _with_refined_rows(self, table, which):
+        """``table`` with the rows of :attr:`refined_on` replaced (0: position,
+        1, 2: the tangents)."""
+        verts, ring, masks, one_plane = self.refined_on
+        if which:  # an interior crease keeps the finest level's two sides
+            verts, ring, masks = verts[one_plane], ring[one_plane], masks[:, one_plane]
+        if verts.size == 0:
+            return table
+        keep = np.ones(table.n_rows, dtype=bool)
+        keep[verts] = False
+        take = keep[table.rows]
+        used = ring >= 0
+        rows = np.broadcast_to(verts[:, None], ring.shape)[used]
+        return StencilTable(np.concatenate([table.rows[take], rows]),
+                            np.concatenate([table.cols[take], ring[used]]),
+                            np.concatenate([table.weights[take], masks[which][used]]),
+                            table.n_rows, table.n_cols)
+
     # -- tangents and normals ----------------------------------------------
     @cached_property
     def rings(self):
@@ -198,17 +317,23 @@ class LimitStencils:
     @cached_property
     def tangent_rule(self):
         """The rule of the tangent masks: :attr:`rule`, but the corner masks where
-        the faces around a vertex are not one fan (:func:`corner_ranks`), and at
-        a smooth Catmull-Clark vertex of two faces (as OpenSubdiv has it)."""
+        the faces around a vertex are not one fan (:func:`corner_ranks`) and at
+        a smooth Catmull-Clark vertex of two faces (as OpenSubdiv has it), and
+        smooth (one tangent plane) where the rows are refined on and give one."""
         disk = self._ring_walk[2]
         if self.scheme == "CATMULL_CLARK":  # two faces: the smooth tangents cancel out
             disk = disk & ~((self.rule == SMOOTH) & (self.topo.vert_face_count == 2))
-        return np.where(disk, self.rule, CORNER).astype(np.int8)
+        rule = np.where(disk, self.rule, CORNER).astype(np.int8)
+        verts, _, _, one_plane = self.refined_on
+        rule[verts[one_plane]] = SMOOTH  # one tangent plane, from the refined-on rows
+        return rule
 
     @cached_property
     def tangents(self):
-        """(StencilTable, StencilTable): the two tangent masks (OpenSubdiv's)."""
-        return self._tangent_tables()
+        """(StencilTable, StencilTable): the two tangent masks (OpenSubdiv's; refined
+        on at darts and semi-sharp vertices)."""
+        t1, t2 = self._tangent_tables()
+        return self._with_refined_rows(t1, 1), self._with_refined_rows(t2, 2)
 
     @cached_property
     def _second_sector(self):
@@ -393,6 +518,170 @@ class LimitStencils:
         return out, int(np.count_nonzero(bad))
 
 
+def ring_size(scheme, faces, boundary):
+    """(edges, m): a ring's edges and its number of vertices (:func:`_ring_mesh`)."""
+    edges = faces + (1 if boundary else 0)
+    return edges, 1 + edges + (faces if scheme == "CATMULL_CLARK" else 0)
+
+
+def _ring_mesh(scheme, faces, boundary):
+    """The faces of a vertex's ring, in OpenSubdiv's order: vertex 0, its edge
+    neighbours ``1..n_e`` (a boundary vertex has one edge more than faces, the
+    first and last on the boundary), then (Catmull-Clark) its faces' opposite
+    corners."""
+    edges, n_verts = ring_size(scheme, faces, boundary)
+    i = np.arange(faces)
+    lead, trail = 1 + i, 1 + (i + 1) % edges
+    zero = np.zeros(faces, dtype=INDEX)
+    if scheme == "CATMULL_CLARK":
+        quads = np.stack([zero, lead, 1 + edges + i, trail], axis=1)
+        return n_verts, quads.ravel(), np.arange(0, 4 * faces + 1, 4)
+    tris = np.stack([zero, lead, trail], axis=1)
+    return n_verts, tris.ravel(), np.arange(0, 3 * faces + 1, 3)
+
+
+@lru_cache(maxsize=4096)
+def ring_matrix(scheme, faces, boundary, sharpness, vertex_sharpness, boundary_smooth="ALL"):
+    """One level of the scheme on an interior vertex's ring: the ring after from the ring before.
+
+    The ring (:func:`_ring_mesh`) maps onto itself: the vertex, the edge points
+    of its edges and (Catmull-Clark) the face points of its faces are the next
+    level's ring, and they depend on the ring alone.
+
+    Parameters
+    ----------
+    scheme : {'LOOP', 'CATMULL_CLARK'}
+    faces : int
+        The vertex's faces.
+    boundary : bool
+        Whether the vertex is on a boundary (one edge more than faces).
+    sharpness : tuple of float
+        The sharpness of edge ``i`` (vertex 0 to ``i + 1``); ``inf`` for infinite.
+    vertex_sharpness : float
+    boundary_smooth : {'ALL', 'PRESERVE_CORNERS'}
+
+    Returns
+    -------
+    (m, m) float64
+    """
+    n_verts, cv, fo = _ring_mesh(scheme, faces, boundary)
+    edges = ring_size(scheme, faces, boundary)[0]
+    topo = Topology(n_verts, cv, fo)
+    es = np.zeros(topo.n_edges)
+    spokes = topo.find_edges(np.stack([np.zeros(edges, dtype=INDEX), 1 + np.arange(edges)], 1))
+    es[spokes >= 0] = np.asarray(sharpness, dtype=np.float64)[spokes[spokes >= 0]]
+    vs = np.zeros(n_verts)
+    vs[0] = vertex_sharpness
+    level = SCHEMES[scheme].refine(topo, boundary_smooth, es, vs)
+    edge_of = np.full(edges, -1, dtype=INDEX)
+    edge_of[spokes[spokes >= 0]] = np.flatnonzero(spokes >= 0)
+    child = [0, *(n_verts + edge_of)]
+    if scheme == "CATMULL_CLARK":
+        child += list(n_verts + topo.n_edges + np.arange(faces))
+    table = level.stencil
+    dense = np.zeros((table.n_rows, table.n_cols))
+    np.add.at(dense, (table.rows, table.cols), table.weights)
+    return dense[child]
+
+
+def refined_on_masks(scheme, faces, boundary, sharpness, vertex_sharpness,
+                     boundary_smooth="ALL"):
+    """Limit and tangent masks of a vertex's ring, refined on until its rule settles.
+
+    The ring is refined with :func:`ring_matrix` until every finite sharpness
+    is 0.  Then the vertex is smooth (the closed-form masks), a dart (one
+    infinitely sharp edge: the left eigenvectors of its ring matrix,
+    eigenvalue 1 for the limit, the two largest below for the tangents,
+    oriented so that ``t1 x t2`` faces the way the faces wind) or on a crease
+    (two infinitely sharp edges: the curve's limit 1/6, 2/3, 1/6 and
+    OpenSubdiv's crease tangents of the sector after the first crease edge).
+
+    Parameters
+    ----------
+    scheme, faces, boundary, sharpness, vertex_sharpness, boundary_smooth
+        As for :func:`ring_matrix`.
+
+    Returns
+    -------
+    masks : (3, m) float64
+        Position, first and second tangent weights of the ring.
+    one_plane : bool
+        Whether the tangents give the surface's one tangent plane (not so on
+        an interior crease: two sides).
+    """
+    r = np.asarray(sharpness, dtype=np.float64)
+    vs = float(vertex_sharpness)
+    edges, m = ring_size(scheme, faces, boundary)
+    cc = scheme == "CATMULL_CLARK"
+    chain = np.eye(m)
+    while np.any((r > 0) & np.isfinite(r)) or 0 < vs < np.inf:
+        chain = ring_matrix(scheme, faces, boundary, tuple(r.tolist()), vs, boundary_smooth) @ chain
+        r = np.where(np.isfinite(r), np.maximum(r - 1.0, 0.0), r)
+        vs = max(vs - 1.0, 0.0) if np.isfinite(vs) else vs
+    i = np.arange(faces)
+    final = np.zeros((3, m))
+    sharp = np.flatnonzero(np.isinf(r))
+    one_plane = True
+    if vs == np.inf or sharp.size > 2:  # a corner: it stays, tangents along its first face
+        final[0, 0] = 1.0
+        scale = 1.0 if cc else 3.0
+        final[1, [0, 1]] = -scale, scale
+        final[2, [0, 1 + (1 % edges)]] = -scale, scale
+        one_plane = faces == 1
+    elif sharp.size == 2:  # a crease: the curve's limit and OpenSubdiv's crease tangents
+        a, b = sharp
+        final[0, [0, 1 + a, 1 + b]] = 2.0 / 3.0, 1.0 / 6.0, 1.0 / 6.0
+        along = 0.5 if cc else 1.5
+        final[1, 1 + a], final[1, 1 + b] = along, -along
+        k = b - a
+        place = np.arange(k)
+        e_w, f_w, trail_w, v_w = crease_tangent_weights(cc, place, np.full(k, k))
+        final[2, 1 + a + place] += e_w
+        if cc:
+            final[2, 1 + edges + a + place] += f_w
+        final[2, 1 + b] += trail_w[-1]
+        final[2, 0] += v_w[0]
+        one_plane = boundary
+    elif sharp.size == 0:  # smooth from here on: the closed-form masks
+        n = float(faces)
+        if cc:
+            f = 1.0 / 36.0 if faces == 4 else 1.0 / (n * (n + 5.0))
+            e = 1.0 / 9.0 if faces == 4 else 4.0 * f
+            final[0] = [1.0 - n * (e + f), *[e] * faces, *[f] * faces]
+        else:
+            e = 1.0 / 12.0 if faces == 6 else 1.0 / (n + 3.0 / (8.0 * loop_beta(faces)))
+            final[0] = [1.0 - n * e, *[e] * faces]
+        if cc and faces == 2:  # the smooth tangents cancel out: the corner masks
+            final[1, [0, 1]], final[2, [0, 2]] = (-1.0, 1.0), (-1.0, 1.0)
+        else:
+            for k, second in ((1, False), (2, True)):
+                edge, face = smooth_tangent_weights(scheme, i, np.full(faces, faces), second)
+                final[k, 1:1 + faces] = edge
+                if face is not None:
+                    final[k, 1 + faces:] = face
+    else:  # a dart: the eigenvectors of its ring matrix
+        ring = ring_matrix(scheme, faces, boundary, tuple(r.tolist()), vs, boundary_smooth).T
+        values, vectors = np.linalg.eig(ring)
+        order = np.argsort(-np.abs(values))
+        one = vectors[:, order[0]].real
+        final[0] = one / one.sum()
+        # the left invariant plane of the two subdominant eigenvalues: the null space of
+        # (S - l2)(S - l3), real for a real pair, a double value or a complex pair alike
+        l2, l3 = values[order[1]], values[order[2]]
+        square = ring @ ring - (l2 + l3).real * ring + (l2 * l3).real * np.eye(m)
+        final[1], final[2] = np.linalg.svd(square)[2][-2:]
+        # orient t1 x t2 along +z for the ring laid out counter-clockwise in the plane
+        angle = 2 * np.pi * i / faces
+        flat = np.zeros((m, 3))
+        flat[1:1 + faces, 0], flat[1:1 + faces, 1] = np.cos(angle), np.sin(angle)
+        if cc:
+            flat[1 + faces:, 0] = 1.4 * np.cos(angle + np.pi / faces)
+            flat[1 + faces:, 1] = 1.4 * np.sin(angle + np.pi / faces)
+        if np.cross(final[1] @ flat, final[2] @ flat)[2] < 0:
+            final[2] = -final[2]
+    return final @ chain, one_plane
+
+
 def corner_ranks(topo):
     """Every corner's rank around its vertex, counter-clockwise (see :attr:`LimitStencils.rings`).
 
@@ -491,8 +780,9 @@ def smooth_tangent_weights(scheme, i, n, second=False):
     i = np.asarray(i, dtype=INDEX) - (1 if second else 0)
     theta = 2.0 * np.pi / n
     lam = 5.0 / 16.0 + (np.cos(theta) + np.cos(theta / 2) * np.sqrt(2.0 * (9.0 + np.cos(theta)))) / 16.0
-    face_scale = np.where(n == 4, 1.0, 1.0 / (4.0 * lam - 1.0))
-    return 4.0 * _turn(i, n), face_scale * (_turn(i, n) + _turn(i + 1, n))
+    with np.errstate(divide="ignore", invalid="ignore"):  # n = 2 (lambda 1/4): unused
+        face_scale = np.where(n == 4, 1.0, 1.0 / (4.0 * lam - 1.0))
+        return 4.0 * _turn(i, n), face_scale * (_turn(i, n) + _turn(i + 1, n))
 
 
 def crease_tangent_weights(cc, place, size):

@@ -174,7 +174,8 @@ class Plan:
         if cut not in self._limits:
             levels = self.sharp.levels if cut else self.levels
             self._limits[cut] = LimitStencils(levels[-1].topology, self.key[0],
-                                              self.key[2] or "ALL", *finest_sharpness(levels))
+                                              self.key[2] or "ALL", *finest_sharpness(levels),
+                                              levels=self.key[1])
         return self._limits[cut]
 
     def normal_limit_stencil(self):

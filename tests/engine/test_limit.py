@@ -145,9 +145,57 @@ def test_a_semi_sharp_crease_gone_by_the_finest_level_takes_the_smooth_mask():
     r, table = limit_table((p, cv, fo), "CATMULL_CLARK", levels=2,
                            creases=(crease, np.full(4, 1.5), None))
     assert table.row(12)[12] == pytest.approx(4 / 9)  # the regular smooth mask
-    r, table = limit_table((p, cv, fo), "CATMULL_CLARK", levels=2,
-                           creases=(crease, np.full(4, 2.5), None))
-    assert table.row(12)[12] == pytest.approx(2 / 3)  # 0.5 left: still a crease (as OpenSubdiv)
+    assert r.plan.limit_stencils().refined_on[0].size == 0
+
+
+@pytest.mark.parametrize("scheme, mesh", [("CATMULL_CLARK", read_obj("spot_control_mesh.obj")),
+                                          ("CATMULL_CLARK", quad_grid(5, 4)),
+                                          ("LOOP", icosahedron()),
+                                          ("LOOP", triangle_grid(4, 4))])
+@pytest.mark.parametrize("sharpness", [[2.5, 1.25, 10.0], [10.0], [3.5, 0.5]])
+def test_a_vertex_s_limit_does_not_depend_on_the_level_it_is_found_from(scheme, mesh, sharpness):
+    # semi-sharp creases not gone by level 1 and darts (one infinitely sharp edge)
+    # are refined on to their limit: the level-1 vertices' limit points and normals
+    # equal those of the same vertices found from level 3, where most are settled
+    p, cv, fo = mesh
+    p = np.array(p, dtype=float)
+    if np.ptp(p[:, 2]) == 0:
+        p[:, 2] = np.sin(p[:, 0]) * np.cos(0.7 * p[:, 1])
+    creases, _ = crease_input(p, cv, fo, 3, sharpness, corner_every=11)
+    one = subdivide(p, cv, fo, scheme=scheme, levels=1, creases=creases, blend_factor=0.0)
+    three = subdivide(p, cv, fo, scheme=scheme, levels=3, creases=creases, blend_factor=0.0)
+    n = one.positions.shape[0]
+    assert one.plan.limit_stencils().refined_on[0].size > 0
+    size = np.ptp(p, axis=0).max()
+    assert np.abs(three.positions[:n] - one.positions).max() / size < 1e-12
+    interior = ~one.plan.final.boundary_vert & (one.plan.limit_stencils().tangent_rule == 0)
+    assert angles(three.surface_normals[:n], one.surface_normals)[interior].max() < 1e-8
+
+
+@pytest.mark.parametrize("scheme, mesh", [("CATMULL_CLARK", cube()), ("LOOP", icosahedron()),
+                                          ("LOOP", octahedron())])
+def test_a_dart_s_tangent_plane_holds_its_neighbours_limit_points(scheme, mesh):
+    # an independent look at the eigenvector tangents of darts: the limit points of
+    # a dart's neighbours at deeper levels approach its tangent plane
+    p, cv, fo = mesh
+    creases, _ = crease_input(p, cv, fo, 3, [10.0])
+    r = subdivide(p, cv, fo, scheme=scheme, levels=1, creases=creases, blend_factor=0.0)
+    limit = r.plan.limit_stencils()
+    verts = limit.refined_on[0]
+    darts = verts[limit.rule[verts] == 0]
+    assert darts.size >= 2
+    worst = []
+    for levels in (3, 5, 7):
+        deep = subdivide(p, cv, fo, scheme=scheme, levels=levels, creases=creases)
+        topo = deep.plan.final
+        off = []
+        for v in darts:
+            e = topo.edges[(topo.edges == v).any(axis=1)]
+            d = deep.positions[np.where(e[:, 0] == v, e[:, 1], e[:, 0])] - r.positions[v]
+            off.append(np.degrees(np.arcsin(np.abs(d @ r.surface_normals[v])
+                                            / np.linalg.norm(d, axis=1))).max())
+        worst.append(max(off))
+    assert worst[1] < 0.6 * worst[0] and worst[2] < 0.6 * worst[1] and worst[2] < 0.5
 
 
 # --- invariants -----------------------------------------------------------------------
@@ -309,7 +357,12 @@ def test_limit_positions_and_normals_equal_opensubdiv_s(scheme, name, make, crea
     theirs = run_oracle(p, cv, fo, scheme, levels, boundary_smooth, **oracle_kw)
     order = match(r.refined_positions, theirs["refined"])
     size = np.ptp(p, axis=0).max()
-    assert np.abs(r.positions - theirs["limit"][order]).max() / size < 1e-12
+    # OpenSubdiv takes the finest level's masks where a dart or a semi-sharp crease
+    # has not settled; there the engine refines on (tested against itself above)
+    settled = np.ones(r.positions.shape[0], dtype=bool)
+    settled[r.plan.limit_stencils().refined_on[0]] = False
+    assert settled.mean() > 0.6
+    assert np.abs(r.positions - theirs["limit"][order])[settled].max() / size < 1e-12
 
     # normals: t1 x t2 of OpenSubdiv's tangents, where the surface has one tangent
     # plane; on an interior crease OpenSubdiv gives one side: one of our two
@@ -325,10 +378,12 @@ def test_limit_positions_and_normals_equal_opensubdiv_s(scheme, name, make, crea
     topo = r.plan.final
     one_plane = limit.tangent_rule != 2  # corners: OpenSubdiv takes its first two edges
     one_plane |= (topo.vert_face_count == 1) & (limit.tangent_rule == 2)  # those agree
-    assert one_plane.mean() > 0.8
+    one_plane &= settled
+    assert one_plane.mean() > 0.6
     assert gap[one_plane].max() < 1e-5
     # where one tangent plane exists the surface normals are exactly those
     single = (limit.tangent_rule == 0) | ((limit.tangent_rule == 1) & topo.boundary_vert)
+    single &= settled
     assert angles(r.surface_normals[single], osd[single]).max() < 1e-5
 
 
