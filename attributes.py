@@ -41,6 +41,9 @@ LAYOUT = {
 }
 CARRIED_DOMAINS = ('POINT', 'CORNER', 'FACE')
 
+#: The float attribute a vertex group is written through (then renamed).
+TEMPORARY_GROUP_NAME = "__subdivision_shading_group__"
+
 
 @dataclass
 class Attribute:
@@ -168,9 +171,55 @@ def carry_shape_keys(keys, result, vertex_rule):
             for k in keys]
 
 
-def write_shape_keys(obj, keys):
-    """Recreate the shape keys on ``obj``'s (already written) mesh, in order."""
+def keep_shape_key_state(mesh):
+    """A copy of the mesh's shape-key datablock, holding what recreating the keys
+    would lose: its animation (drivers, the action and its slot), relative or
+    absolute keys and the evaluation time.  None without shape keys.
+
+    Give it to :func:`write_shape_keys`, which takes those over and removes it.
+    """
+    return mesh.shape_keys.copy() if mesh.shape_keys is not None else None
+
+
+def _restore_shape_key_state(key, saved):
+    """Give the new shape-key datablock what the old one had (see keep_shape_key_state)."""
+    key.use_relative = saved.use_relative
+    key.eval_time = saved.eval_time
+    old = saved.animation_data
+    if old is not None:
+        new = key.animation_data_create()
+        for fcurve in old.drivers:
+            new.drivers.from_existing(src_driver=fcurve)
+        if old.action is not None:
+            new.action = old.action
+            slot = getattr(old, "action_slot", None)  # Blender 4.4+: slotted actions
+            if slot is not None and getattr(new, "action_slot", slot) != slot:
+                new.action_slot = slot
+        new.action_extrapolation = old.action_extrapolation
+        new.action_blend_type = old.action_blend_type
+        new.action_influence = old.action_influence
+
+
+def discard_shape_key_state(saved):
+    """Remove the copy made by :func:`keep_shape_key_state` (if not removed yet)."""
+    if saved is None:
+        return
+    try:
+        saved.name
+    except ReferenceError:  # removed already
+        return
+    bpy.data.batch_remove([saved])
+
+
+def write_shape_keys(obj, keys, saved=None):
+    """Recreate the shape keys on ``obj``'s (already written) mesh, in order.
+
+    ``saved`` (from :func:`keep_shape_key_state`, taken before the old keys were
+    cleared) gives the new datablock the old one's animation and settings; it is
+    removed afterwards.
+    """
     if not keys:
+        discard_shape_key_state(saved)
         return
     blocks = {}
     for k in keys:
@@ -184,6 +233,11 @@ def write_shape_keys(obj, keys):
         kb.vertex_group = k.vertex_group
         if k.relative_key in blocks:
             kb.relative_key = blocks[k.relative_key]
+    if saved is not None:
+        try:
+            _restore_shape_key_state(obj.data.shape_keys, saved)
+        finally:
+            discard_shape_key_state(saved)
     obj.data.update()
 
 
@@ -221,11 +275,94 @@ def read_vertex_group_weights(mesh, n_groups):
     return weights
 
 
+#: Names of the temporary data :func:`probe_vertex_group_weights` makes.
+PROBE_NAME = ".subdivision_shading_probe"
+
+
+def probe_vertex_group_weights(mesh, names):
+    """Every named vertex group's weights on ``mesh``, read in bulk.
+
+    Blender's Python API reads vertex-group weights one vertex at a time (about
+    1.2 us per weight).  A Geometry Nodes tree reads them as named attributes:
+    the mesh is evaluated on a temporary object in a temporary scene, with the
+    depsgraph handlers set aside meanwhile (the data is the add-on's own), and
+    everything is removed again.  Makes data: not for a panel's draw.
+
+    Returns
+    -------
+    (G, V) float32 array
+        0 where a vertex is not in a group.
+    """
+    handlers = bpy.app.handlers
+    saved = [(handler, list(handler)) for handler in
+             (handlers.depsgraph_update_pre, handlers.depsgraph_update_post)]
+    tree = scene = probe = None
+    try:
+        for handler, _ in saved:
+            handler.clear()
+        tree = bpy.data.node_groups.new(PROBE_NAME, 'GeometryNodeTree')
+        tree.interface.new_socket("Geometry", in_out='INPUT', socket_type='NodeSocketGeometry')
+        tree.interface.new_socket("Geometry", in_out='OUTPUT', socket_type='NodeSocketGeometry')
+        geometry = tree.nodes.new("NodeGroupInput").outputs[0]
+        for index, name in enumerate(names):
+            store = tree.nodes.new("GeometryNodeStoreNamedAttribute")
+            store.inputs["Name"].default_value = f"w{index}"
+            named = tree.nodes.new("GeometryNodeInputNamedAttribute")
+            named.inputs["Name"].default_value = name
+            tree.links.new(geometry, store.inputs[0])
+            tree.links.new(named.outputs["Attribute"], store.inputs["Value"])
+            geometry = store.outputs[0]
+        tree.links.new(geometry, tree.nodes.new("NodeGroupOutput").inputs[0])
+        scene = bpy.data.scenes.new(PROBE_NAME)
+        probe = bpy.data.objects.new(PROBE_NAME, mesh)
+        scene.collection.objects.link(probe)
+        probe.modifiers.new("probe", 'NODES').node_group = tree
+        layer = scene.view_layers[0]
+        layer.update()
+        evaluated = probe.evaluated_get(layer.depsgraph).data
+        weights = np.empty((len(names), len(evaluated.vertices)), dtype=np.float32)
+        for index in range(len(names)):
+            evaluated.attributes[f"w{index}"].data.foreach_get("value", weights[index])
+        return weights
+    finally:
+        if probe is not None:
+            bpy.data.objects.remove(probe)
+        if scene is not None:
+            bpy.data.scenes.remove(scene)
+        if tree is not None:
+            bpy.data.node_groups.remove(tree)
+        for handler, items in saved:
+            handler[:] = items
+
+
+def read_all_vertex_group_weights(obj, mesh):
+    """The weights of every vertex group of ``obj`` on ``mesh`` (None without groups).
+
+    In bulk (:func:`probe_vertex_group_weights`); one vertex at a time if that fails.
+
+    Returns
+    -------
+    (G, V) float32 array or None
+    """
+    if obj is None or len(obj.vertex_groups) == 0:
+        return None
+    names = [group.name for group in obj.vertex_groups]
+    try:
+        weights = probe_vertex_group_weights(mesh, names)
+        if weights.shape == (len(names), len(mesh.vertices)):
+            return weights
+    except (RuntimeError, KeyError, TypeError, AttributeError):
+        pass
+    return read_vertex_group_weights(mesh, len(names)).astype(np.float32)
+
+
 def read_vertex_groups(obj, mesh):
     """The object's vertex groups with their weights on ``mesh`` (None if it has none)."""
     if obj is None or len(obj.vertex_groups) == 0:
         return None
     names = [g.name for g in obj.vertex_groups]
+    # one vertex at a time: the coarse mesh, and a bulk read would make data (the
+    # depsgraph would then see an update even when the run writes nothing)
     return VertexGroups(names, read_vertex_group_weights(mesh, len(names)),
                         obj.vertex_groups.active_index)
 
@@ -249,13 +386,14 @@ def write_vertex_groups(obj, groups):
         return
     mesh = obj.data
     for name, weights in zip(groups.names, groups.weights):
-        existing = mesh.attributes.get(name)
-        if existing is not None:  # an attribute of the same name would be overwritten
-            mesh.attributes.remove(existing)
-        attribute = mesh.attributes.new(name, 'FLOAT', 'POINT')
+        # written under a name of its own, then renamed: an attribute that has the
+        # group's name is never touched (the run refuses such names before writing)
+        temporary = TEMPORARY_GROUP_NAME
+        attribute = mesh.attributes.new(temporary, 'FLOAT', 'POINT')
         attribute.data.foreach_set("value", np.ascontiguousarray(weights, dtype=np.float32))
         mesh.attributes.active = attribute
         with bpy.context.temp_override(object=obj, active_object=obj):
             bpy.ops.geometry.attribute_convert(mode='VERTEX_GROUP')
+        obj.vertex_groups[temporary].name = name
     if 0 <= groups.active_index < len(obj.vertex_groups):
         obj.vertex_groups.active_index = groups.active_index

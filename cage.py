@@ -20,11 +20,19 @@ uses it.
 import bpy
 import numpy as np
 
-from .cache import digest
-from .names import CORNER_VERT, POSITION
+from .cache import content_digest, digest
+from .names import (BLEND_WEIGHTS_ATTRIBUTE, CORNER_VERT, CUSTOM_NORMAL, POSITION,
+                    VISUALIZE_ATTRIBUTES)
 
 #: Suffix of a cage datablock's name.
 CAGE_SUFFIX = " (cage)"
+
+#: ID property on a cage: whether the mesh it was copied from had a fake user.
+FAKE_USER_KEY = "subdivision_shading_fake_user"
+
+#: Version tag of a stored result digest (``result_digest``); older files hold
+#: :func:`mesh_digest` alone.
+DIGEST_VERSION = "2"
 
 
 def mesh_digest(positions, corner_verts):
@@ -44,13 +52,161 @@ def mesh_digest(positions, corner_verts):
 
 
 def read_digest(mesh):
-    """:func:`mesh_digest` of a Blender mesh."""
+    """:func:`mesh_digest` of a Blender mesh (positions and faces only)."""
     n_verts, n_corners = len(mesh.vertices), len(mesh.loops)
     positions = np.empty(n_verts * 3, dtype=np.float32)
     mesh.attributes[POSITION].data.foreach_get("vector", positions)
     corner_verts = np.empty(n_corners, dtype=np.int32)
     mesh.attributes[CORNER_VERT].data.foreach_get("value", corner_verts)
     return mesh_digest(positions, corner_verts)
+
+
+# --- What a result carries: its digest -------------------------------------------
+
+#: data type -> (foreach property, values per element, numpy dtype)
+_LAYOUT = {
+    'FLOAT': ("value", 1, np.float32), 'INT': ("value", 1, np.int32),
+    'INT8': ("value", 1, np.int8), 'BOOLEAN': ("value", 1, bool),
+    'FLOAT_VECTOR': ("vector", 3, np.float32), 'FLOAT2': ("vector", 2, np.float32),
+    'INT32_2D': ("value", 2, np.int32), 'FLOAT_COLOR': ("color", 4, np.float32),
+    'BYTE_COLOR': ("color", 4, np.float32), 'QUATERNION': ("value", 4, np.float32),
+    'FLOAT4X4': ("value", 16, np.float32),
+}
+
+#: Attributes that are a state of the editor, not data: selection, hiding, and
+#: the connectivity Blender derives from the faces (their count is hashed).
+_STATE_ATTRIBUTES = frozenset({
+    ".select_vert", ".select_edge", ".select_poly", ".hide_vert", ".hide_edge",
+    ".hide_poly", ".uv_select_vert", ".uv_select_edge", ".uv_select_face",
+    ".edge_verts", ".corner_edge",
+})
+_STATE_PREFIXES = (".vs.", ".es.")  # per-UV-map selection (Blender 4.2 - 4.x)
+
+#: What a run writes anew every time (custom normals, blend weights), hashed apart
+#: so that a blend-only re-run need not hash the rest; the viewport colours are
+#: the add-on's own and not hashed at all (the Show buttons rewrite them).
+_OURS = (CUSTOM_NORMAL, BLEND_WEIGHTS_ATTRIBUTE)
+_UNHASHED = frozenset(VISUALIZE_ATTRIBUTES)
+
+
+def _attribute_values(attribute, count):
+    prop, width, dtype = _LAYOUT[attribute.data_type]
+    values = np.empty(count * width, dtype=dtype)
+    attribute.data.foreach_get(prop, values)
+    return values
+
+
+def _domain_size(mesh, domain):
+    return {'POINT': len(mesh.vertices), 'EDGE': len(mesh.edges),
+            'FACE': len(mesh.polygons), 'CORNER': len(mesh.loops)}.get(domain)
+
+
+def _hashed_attributes(mesh, names):
+    """``(name, domain, type, values)`` of the named attributes, by name."""
+    out = []
+    for name in sorted(names):
+        attribute = mesh.attributes.get(name)
+        if attribute is None:
+            continue
+        count = _domain_size(mesh, attribute.domain)
+        if attribute.data_type in _LAYOUT and count is not None:
+            values = _attribute_values(attribute, count)
+            if attribute.data_type == 'BOOLEAN' and not values.any():
+                continue  # all False is no attribute (Edit Mode drops such a layer)
+            out.append((name, attribute.domain, attribute.data_type, values))
+        else:  # strings and the like: their presence at least
+            out.append((name, attribute.domain, attribute.data_type, None))
+    return out
+
+
+def data_digest(obj, mesh):
+    """Hash of everything a run writes into the mesh except what :func:`ours_digest`
+    covers: positions, faces, every attribute (UV maps, colours, material indices,
+    sharp edges, seams, creases ...), shape keys (positions and settings, not their
+    animated values), vertex-group names and the material slots.
+
+    Vertex-group weights have no bulk read without making data; they are hashed
+    apart (:func:`weights_digest`).
+    """
+    names = [attribute.name for attribute in mesh.attributes
+             if attribute.name not in _STATE_ATTRIBUTES and attribute.name not in _OURS
+             and attribute.name not in _UNHASHED
+             and not attribute.name.startswith(_STATE_PREFIXES)]
+    offsets = np.empty(len(mesh.polygons), dtype=np.int32)
+    mesh.polygons.foreach_get("loop_start", offsets)
+    keys = []
+    if mesh.shape_keys is not None:
+        key = mesh.shape_keys
+        for block in key.key_blocks:
+            co = np.empty(len(block.data) * 3, dtype=np.float32)
+            block.data.foreach_get("co", co)
+            keys.append((block.name, co, block.relative_key.name, block.slider_min,
+                         block.slider_max, block.mute, block.vertex_group,
+                         block.interpolation))
+        keys.append(key.use_relative)
+    groups = [group.name for group in obj.vertex_groups] if obj is not None else []
+    materials = [material.name if material is not None else "" for material in mesh.materials]
+    return content_digest((len(mesh.vertices), len(mesh.edges), offsets,
+                           _hashed_attributes(mesh, names), keys, groups, materials))
+
+
+def ours_digest(mesh):
+    """Hash of what every run writes anew: the custom normals (Blender 4.5+; 4.2 -
+    4.4 keep them in a layer Python cannot read in bulk) and the blend weights."""
+    return content_digest(_hashed_attributes(mesh, _OURS))
+
+
+def weights_digest(weights):
+    """Hash of vertex-group weights, (G, V) (0 where a vertex is not in a group)."""
+    if weights is None:
+        return "-"
+    values = np.ascontiguousarray(weights, dtype=np.float32)
+    values[values == 0] = 0  # -0.0 reads back as 0.0
+    return digest(values)
+
+
+def compose_digest(data, ours, weights, settings):
+    """The ``result_digest`` stored on an object: its parts, joined."""
+    return "|".join((DIGEST_VERSION, data, ours, weights, settings))
+
+
+def split_digest(stored):
+    """``(data, ours, weights, settings)`` of a stored digest, or None for an older one."""
+    parts = stored.split("|")
+    if len(parts) != 5 or parts[0] != DIGEST_VERSION:
+        return None
+    return tuple(parts[1:])
+
+
+def edited(obj, read_weights=None):
+    """Whether the object's mesh differs from what the last run wrote.
+
+    Parameters
+    ----------
+    obj : bpy.types.Object
+        With a stored ``result_digest``.
+    read_weights : callable, optional
+        ``(obj, mesh) -> (G, V) array or None``: the vertex-group weights, which
+        are compared only when given (reading them makes temporary data, which a
+        panel's draw may not).
+    """
+    stored = obj.subdivision_shading.result_digest
+    mesh = obj.data
+    parts = split_digest(stored)
+    if parts is None:  # a file saved by an older version: positions and faces
+        return read_digest(mesh) != stored
+    data, ours, weights, _settings = parts
+    if data_digest(obj, mesh) != data or ours_digest(mesh) != ours:
+        return True
+    if read_weights is not None and weights != "-":
+        return weights_digest(read_weights(obj, mesh)) != weights
+    return False
+
+
+def is_ours(obj):
+    """Whether the object's mesh is the one the last run wrote (its name is kept)."""
+    props = obj.subdivision_shading
+    return not props.result_name or obj.data.name == props.result_name
 
 
 def cage_of(obj):
@@ -64,23 +220,60 @@ def source_mesh(obj):
     return cage if cage is not None else obj.data
 
 
-def edited_message(obj):
-    """ERROR text, or None: the subdivided mesh was edited since the last run.
+def edited_message(obj, read_weights=None):
+    """ERROR text, or None: the object's mesh is not what the last run wrote.
+
+    Either the object was given another mesh (a run would overwrite it), or
+    the subdivided mesh was edited since the last run: its positions, faces,
+    attributes, UV maps, shape keys, vertex groups (weights only with
+    ``read_weights``, see :func:`edited`) or materials.
 
     Parameters
     ----------
     obj : bpy.types.Object
         A mesh object with a cage.
+    read_weights : callable, optional
     """
     props = obj.subdivision_shading
     if props.cage is None or not props.result_digest:
         return None
-    if read_digest(obj.data) == props.result_digest:
+    if not is_ours(obj):
+        return (f"'{obj.name}' now has the mesh '{obj.data.name}', not '{props.result_name}' "
+                f"that Subdivision Shading wrote; a run from its cage '{props.cage.name}' "
+                f"would overwrite it. Use Keep Result to make '{obj.data.name}' the "
+                f"original (the cage is deleted), or Restore Cage to go back to the "
+                f"original ('{obj.data.name}' is kept)")
+    if not edited(obj, read_weights):
         return None
     return (f"'{obj.name}' was edited after Subdivision Shading; a new run starts from "
             f"its cage '{props.cage.name}' and would lose those edits. Use Restore "
             f"Cage to go back to the original, or Keep Result to make the edited mesh "
             f"the new original")
+
+
+def weights_edited_message(obj, read_weights):
+    """ERROR text, or None: the vertex-group weights of the object's mesh differ from
+    what the last run wrote (the rest is checked by :func:`edited_message`)."""
+    props = obj.subdivision_shading
+    parts = split_digest(props.result_digest) if props.cage is not None else None
+    if parts is None or parts[2] == "-" or not is_ours(obj):
+        return None
+    if weights_digest(read_weights(obj, obj.data)) == parts[2]:
+        return None
+    return (f"'{obj.name}' was edited after Subdivision Shading (its vertex-group weights); a "
+            f"new run starts from its cage '{props.cage.name}' and would lose those edits. "
+            f"Use Restore Cage to go back to the original, or Keep Result to make the edited "
+            f"mesh the new original")
+
+
+def cage_users(mesh):
+    """Objects that name ``mesh`` as their cage while using another mesh: a run that
+    writes ``mesh`` would overwrite their original.
+
+    (A deforming result keeps the cage as the object's own mesh: not counted.)
+    """
+    return [obj for obj in bpy.data.objects if obj.type == 'MESH'
+            and obj.subdivision_shading.cage == mesh and obj.data != mesh]
 
 
 def make_cage(mesh):
@@ -98,6 +291,7 @@ def make_cage(mesh):
     """
     cage = mesh.copy()
     cage.name = mesh.name + CAGE_SUFFIX
+    cage[FAKE_USER_KEY] = bool(mesh.use_fake_user)
     cage.use_fake_user = True
     return cage
 
@@ -110,23 +304,29 @@ def remember(objects, cage, result_digest, signature=("", "")):
     objects : list of bpy.types.Object
     cage : bpy.types.Mesh
     result_digest : str
-        :func:`mesh_digest` of the written mesh.
+        :func:`compose_digest` of the written mesh.
     signature : (str, str)
-        Signatures of the written topology and data (``operators.reusable``).
+        Signatures of the written topology and data (``run.reusable``).
+
+    Only values that differ are set (a property set tags the object for the
+    depsgraph, and a handler that runs the operator would never settle).
     """
+    topology, data = signature
     for obj in objects:
         props = obj.subdivision_shading
-        if props.cage != cage:
-            props.cage = cage
-        props.result_digest = result_digest
-        props.result_topology, props.result_data = signature
-        props.editing_cage = False
+        values = (("cage", cage), ("result_digest", result_digest),
+                  ("result_topology", topology), ("result_data", data),
+                  ("result_name", obj.data.name if result_digest else ""),
+                  ("editing_cage", False))
+        for name, value in values:
+            if getattr(props, name) != value:
+                setattr(props, name, value)
 
 
 def forget(props):
     """Clear what an object's stored properties know about its cage and result."""
     props.cage = None
-    props.result_digest = props.result_topology = props.result_data = ""
+    props.result_digest = props.result_topology = props.result_data = props.result_name = ""
 
 
 def _other_holders(cage, objects):
@@ -135,6 +335,13 @@ def _other_holders(cage, objects):
     return [obj for obj in bpy.data.objects
             if obj.as_pointer() not in keep and obj.type == 'MESH'
             and obj.subdivision_shading.cage == cage]
+
+
+def _restore_fake_user(mesh, cage):
+    """Give ``mesh`` (made from ``cage``) the fake user its original had."""
+    mesh.use_fake_user = bool(cage.get(FAKE_USER_KEY, False))
+    if FAKE_USER_KEY in mesh:
+        del mesh[FAKE_USER_KEY]
 
 
 def release(cage, objects):
@@ -163,12 +370,21 @@ def sharing_objects(mesh, cages):
             and obj.subdivision_shading.cage in cages]
 
 
+def _real_users(mesh):
+    """Users of a mesh other than its fake user."""
+    return mesh.users - int(mesh.use_fake_user)
+
+
 def restore(obj):
     """Give ``obj`` (and every object sharing its mesh) its cage back.
 
-    The subdivided mesh is deleted when no other user is left.  When other
-    objects still name the same cage (e.g. a duplicate made after the run),
-    the restored objects get a copy of the cage and the cage stays theirs.
+    The subdivided mesh (the one the last run wrote, found by its name) is
+    deleted when no other user is left, and the cage takes its name and its
+    fake user (an asset's mesh stays one).  A mesh the object was given since
+    is not the run's: it is kept, with a fake user if nothing else uses it.
+    When other objects still name the same cage (e.g. a duplicate made after
+    the run), the restored objects get a copy of the cage and the cage stays
+    theirs.
 
     Parameters
     ----------
@@ -181,9 +397,12 @@ def restore(obj):
         The restored mesh, now the object's data.
     """
     cage = cage_of(obj)
-    result = obj.data
-    objects = sharing_objects(result, (cage,))  # not users of the mesh with another cage
-    original_name = result.name
+    props = obj.subdivision_shading
+    current = obj.data
+    ours = is_ours(obj)
+    result = current if ours else bpy.data.meshes.get(props.result_name)
+    objects = sharing_objects(current, (cage,))  # not users of the mesh with another cage
+    original_name = props.result_name or current.name
     others = _other_holders(cage, objects)
     restored = cage.copy() if others else cage
     for holder in objects:
@@ -191,9 +410,14 @@ def restore(obj):
         forget(holder.subdivision_shading)
     if not others:
         restored.use_fake_user = False
-    if result.users == 0:
+    if not ours and _real_users(current) == 0:
+        current.use_fake_user = True  # the artist's mesh: never dropped
+    if result is not None and _real_users(result) == 0 and result != restored:
+        _restore_fake_user(restored, cage)
         bpy.data.meshes.remove(result)
         restored.name = original_name
+    elif FAKE_USER_KEY in restored:
+        del restored[FAKE_USER_KEY]
     return restored
 
 

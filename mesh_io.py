@@ -443,6 +443,60 @@ def read_blend_weights(obj, mesh, name):
         f"'{obj.name}' has no float point attribute or vertex group named '{name}'")
 
 
+#: Blender stores positions as float32: larger coordinates become infinite.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
+def overflowing_vertices(result):
+    """Vertices of an engine result that float32 cannot hold (infinite or NaN when
+    written): Butterfly's negative weights overshoot finite input near 3.4e38.
+
+    Returns
+    -------
+    int
+    """
+    positions = np.asarray(result.positions)
+    if positions.size == 0:
+        return 0
+    largest = np.abs(positions).max()
+    if largest <= FLOAT32_MAX:  # NaN compares False: counted below
+        return 0
+    inside = np.abs(positions) <= FLOAT32_MAX
+    return int(np.count_nonzero(~inside.all(axis=1)))
+
+
+def mirror_seam_vertices(obj, mesh_input):
+    """Boundary vertices of the input on the plane of one of the object's Mirror
+    modifiers (the seam the modifier closes after the subdivision), or 0.
+
+    A vertex counts when it is on an open boundary and within the modifier's merge
+    distance (at least 1e-5 of the mesh's size) of a mirrored axis plane through
+    the object's origin (a mirror object moves the plane: not checked then).
+    """
+    mirrors = [modifier for modifier in obj.modifiers if modifier.type == 'MIRROR'
+               and modifier.show_viewport and modifier.mirror_object is None]
+    if not mirrors:
+        return 0
+    corner_verts, offsets = mesh_input.corner_verts, mesh_input.face_offsets
+    following = np.arange(1, corner_verts.size + 1)
+    following[offsets[1:] - 1] = offsets[:-1]  # each face's last corner to its first
+    pairs = np.sort(np.stack([corner_verts, corner_verts[following]], axis=1), axis=1)
+    edges, counts = np.unique(pairs, axis=0, return_counts=True)
+    boundary = np.unique(edges[counts == 1])
+    if boundary.size == 0:
+        return 0
+    points = mesh_input.positions[boundary]
+    size = float(np.ptp(mesh_input.positions, axis=0).max()) or 1.0
+    seam = np.zeros(boundary.size, dtype=bool)
+    for modifier in mirrors:
+        distance = max(modifier.merge_threshold if modifier.use_mirror_merge else 0.0,
+                       1e-5 * size)
+        for axis, used in enumerate(modifier.use_axis):
+            if used:
+                seam |= np.abs(points[:, axis]) <= distance
+    return int(np.count_nonzero(seam))
+
+
 def dropped_data(mesh):
     """Names of the mesh data that subdivision does not carry over.
 
@@ -571,6 +625,23 @@ def _write_attribute(mesh, name, data_type, domain, prop, values):
     _set(attribute.data, prop, values, dtype)
 
 
+def _write_geometry_and_data(mesh, output, owner, keep, saved_keys):
+    """The part of :func:`write_mesh` before the normals."""
+    if keep is None:
+        _write_topology(mesh, output)
+    elif keep == 'TOPOLOGY':
+        _set(mesh.attributes[POSITION].data, "vector", output.positions, np.float32)
+        mesh.update()
+    if keep != 'DATA':
+        if output.material_index is not None:
+            _write_attribute(mesh, MATERIAL_INDEX, 'INT', 'FACE', "value",
+                             output.material_index)
+        _write_uv_maps(mesh, output.uv_maps)
+        attributes.write_attributes(mesh, output.attributes)
+        attributes.write_shape_keys(owner, output.shape_keys, saved_keys)
+        attributes.write_vertex_groups(owner, output.vertex_groups)
+
+
 def write_mesh(mesh, output, owner, final_normals=None, keep=None):
     """Write the subdivided mesh in place (name, materials and users are kept),
     with the object's shape keys and vertex groups.
@@ -592,26 +663,21 @@ def write_mesh(mesh, output, owner, final_normals=None, keep=None):
         UV maps, attributes, shape keys and vertex groups (only the normals
         and blend weights are written).
     """
+    saved_keys = None
     if keep != 'DATA' and (output.shape_keys or owner.data.shape_keys is not None):
+        saved_keys = attributes.keep_shape_key_state(owner.data)  # animation, absolute keys
         owner.shape_key_clear()  # recreated below at the new vertex count
-    if keep is None:
-        _write_topology(mesh, output)
-    elif keep == 'TOPOLOGY':
-        _set(mesh.attributes[POSITION].data, "vector", output.positions, np.float32)
-        mesh.update()
-    if keep != 'DATA':
-        if output.material_index is not None:
-            _write_attribute(mesh, MATERIAL_INDEX, 'INT', 'FACE', "value",
-                             output.material_index)
-        _write_uv_maps(mesh, output.uv_maps)
-        attributes.write_attributes(mesh, output.attributes)
-        attributes.write_shape_keys(owner, output.shape_keys)
-        attributes.write_vertex_groups(owner, output.vertex_groups)
+    try:
+        _write_geometry_and_data(mesh, output, owner, keep, saved_keys)
+    except BaseException:
+        attributes.discard_shape_key_state(saved_keys)
+        raise
     if output.blend_weights is not None:
         _write_attribute(mesh, BLEND_WEIGHTS_ATTRIBUTE, 'FLOAT', 'POINT', "value",
                          output.blend_weights)
     if output.sharp_edges is not None:
-        _write_attribute(mesh, SHARP_EDGE, 'BOOLEAN', 'EDGE', "value", output.sharp_edges)
+        if keep != 'DATA':  # a reblend keeps them (and any the artist marked since)
+            _write_attribute(mesh, SHARP_EDGE, 'BOOLEAN', 'EDGE', "value", output.sharp_edges)
         compat.set_custom_corner_normals(mesh, output.corner_normals)
     else:
         normals = output.normals if output.normals is not None else final_normals(mesh)

@@ -73,12 +73,103 @@ def summary_message(n_meshes, n_objects, faces_in, faces_out):
             f"{faces_in} -> {faces_out} faces")
 
 
-def too_large_message(name, faces, levels, limit):
-    """ERROR text for a result over the output-size limit, with the estimate."""
-    gigabytes = faces * BYTES_PER_FACE / 1e9
+#: Peak memory per value of carried data per output face (an attribute's float,
+#: a UV coordinate, a shape key's coordinate), measured: 32 corner colours at
+#: 500k faces peak at 2.4 GB against 0.36 GB plain (benchmarks; issue 15).
+BYTES_PER_VALUE = 8
+
+#: Values a vertex group costs per output face (its weights go through the
+#: stencils in float64 and are written through a float attribute): 128 groups
+#: took 5x the memory of the plain run.
+VALUES_PER_GROUP = 3
+
+
+def carried_values(point=0, corner=0, face=0, groups=0):
+    """Values carried per output face, for the memory estimate.
+
+    Parameters
+    ----------
+    point, corner, face : int
+        Values per element of the carried data of each domain (a colour is 4, a
+        UV map 2, a shape key 3 point values); the first UV map is part of
+        :data:`BYTES_PER_FACE` and is not counted here.
+    groups : int
+        Vertex groups.
+
+    Returns
+    -------
+    int
+        Per output face: a vertex per face, four corners (quads; triangles have
+        three corners and half a vertex, so this is the larger).
+    """
+    return point + 4 * corner + face + VALUES_PER_GROUP * groups
+
+
+def run_bytes(faces, values=0):
+    """Estimated peak memory (bytes) of a run giving ``faces`` faces with ``values``
+    carried values per face (see :func:`carried_values`)."""
+    return faces * (BYTES_PER_FACE + BYTES_PER_VALUE * values)
+
+
+def too_large_message(name, faces, levels, limit, values=0):
+    """ERROR text for a result over the output-size limit, with the estimate.
+
+    The limit is in faces of a plain mesh; a mesh carrying much data (colours,
+    UV maps, vertex groups, shape keys) reaches the memory of the limit sooner.
+    """
+    gigabytes = run_bytes(faces, values) / 1e9
+    carried = ", with its attributes, UV maps, vertex groups and shape keys" if values else ""
     return (f"'{name}' would get about {faces:,} faces at {levels} levels (about "
-            f"{gigabytes:.1f} GB while computing); the limit is {limit:,} faces "
-            f"(Preferences > Add-ons > Subdivision Shading): lower Levels")
+            f"{gigabytes:.1f} GB while computing{carried}); the limit is {limit:,} faces, "
+            f"about {run_bytes(limit) / 1e9:.1f} GB (Preferences > Add-ons > Subdivision "
+            f"Shading, or --max-faces on the command line): lower Levels")
+
+
+def cage_as_data_message(names, mesh_name, holder):
+    """ERROR text: the objects' mesh is another object's cage (its original)."""
+    listed = ", ".join(f"'{name}'" for name in names)
+    return (f"{listed} use{'s' if len(names) == 1 else ''} the mesh '{mesh_name}', the cage "
+            f"(original mesh) of '{holder}': a run would overwrite that original. Give "
+            f"{listed} a copy of it first (Object Data: the number next to its name)")
+
+
+def reserved_group_message(obj_name, group):
+    """ERROR text: a vertex group's name is taken by an attribute the result has."""
+    return (f"'{obj_name}': the vertex group '{group}' has the name of an attribute (or UV "
+            f"map) of the mesh, or a name Blender reserves; writing it would replace that "
+            f"data. Rename the vertex group first")
+
+
+def overflow_message(obj_name, count, scheme):
+    """ERROR text: the subdivided positions do not fit Blender's floats."""
+    return (f"'{obj_name}': {count} subdivided vertices would lie beyond Blender's "
+            f"largest coordinate (3.4e38): {SCHEMES[scheme].label} overshoots coordinates "
+            f"that near; scale the mesh down first")
+
+
+def mirror_message(obj_name, count):
+    """WARNING text: a Mirror modifier's seam is an open boundary for the run."""
+    return (f"'{obj_name}': its Mirror modifier joins the halves after the subdivision, so "
+            f"the {count} boundary vertices on the mirror plane get the boundary rule and "
+            f"the normals there tilt out of the plane (a visible seam). Apply the Mirror "
+            f"modifier first, or run on the mirrored mesh")
+
+
+def write_failed_message(obj_name, error):
+    """ERROR text: writing a mesh failed; every mesh of the run was put back."""
+    return (f"Could not write '{obj_name}' ({type(error).__name__}: {error}); every "
+            f"mesh of the run was put back as it was")
+
+
+def busy_message():
+    """ERROR text: a run was started while another one is going on (a handler)."""
+    return "Subdivision Shading is already running (called again from a handler)"
+
+
+def live_not_applied_message(obj_name, mode):
+    """The Live status when a change cannot be applied in the object's mode."""
+    shown = mode.replace("_", " ").title()
+    return f"Not applied: '{obj_name}' is in {shown} Mode; Live applies in Object Mode"
 
 
 def linked_message(obj):

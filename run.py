@@ -23,9 +23,9 @@ import bpy
 
 import numpy as np
 
-from . import cage, compat, deform, mesh_io, messages, preferences, visualize
+from . import attributes, cage, compat, mesh_io, messages, preferences, visualize
 from .cache import ResultCache, content_digest, result_key, topology_key
-from .names import DEFORM_SETTING_NAMES, SETTING_NAMES
+from .names import RESERVED_NAMES, SETTING_NAMES
 from .ops_subdiv import SCHEMES, Settings, SubdivisionError, subdivide
 from .ops_subdiv.stencils import release_scratch
 
@@ -63,6 +63,8 @@ class MeshJob:
     result: object = None  # the engine's result (finished while writing)
     cache_key: tuple = ()  # its keys in RESULTS
     signature: tuple = ()  # (topology, data) of the output, see write_job
+    keep: str | None = None  # what the write keeps of the mesh (reusable)
+    unchanged: bool = False  # the mesh holds this very output: nothing to write
 
     @property
     def source(self):
@@ -100,8 +102,10 @@ def copy_settings(src, dst):
     src, dst : properties.SettingsMixin
         Operator or property group.
     """
-    for name in SETTING_NAMES + DEFORM_SETTING_NAMES:
-        setattr(dst, name, getattr(src, name))
+    for name in SETTING_NAMES:
+        value = getattr(src, name)
+        if getattr(dst, name) != value:  # a set tags the object, even to the same value
+            setattr(dst, name, value)
 
 
 # --- Live: a changed setting re-applies at once ---------------------------------
@@ -135,12 +139,18 @@ def live_update(obj, context):
     since a property update cannot report.
     """
     props = obj.subdivision_shading
-    if obj.type != 'MESH' or obj.mode != 'OBJECT':
+    if obj.type != 'MESH':
+        return
+    if obj.mode != 'OBJECT':  # the change is kept; it applies on the next change or Apply
+        with suspend_live():
+            props.status = messages.live_not_applied_message(obj.name, obj.mode)
         return
     ok, reports = apply(context, [obj], props)
     level, message = reports[-1]
-    with suspend_live():
-        props.status = message if ok or level != 'ERROR' else "Error: " + message
+    status = message if ok or level != 'ERROR' else "Error: " + message
+    if props.status != status:
+        with suspend_live():
+            props.status = status
 
 
 # --- Phase one: check and compute -----------------------------------------------
@@ -188,13 +198,64 @@ def check_job(job, settings, limit):
             raise Cancel(message)
     if job.mesh.is_editmode:
         raise Cancel(f"'{name}' is in Edit Mode; switch to Object Mode")
+    holders = cage.cage_users(job.mesh)
+    if holders:
+        raise Cancel(messages.cage_as_data_message(
+            [obj.name for obj in job.objects], job.mesh.name, holders[0].name))
     if job.cage is not None and (message := cage.edited_message(job.objects[0])) is not None:
         raise Cancel(message)
     source = job.source
+    check_names(job.objects[0], source)
     estimate = SCHEMES[settings.scheme].faces_after(
         len(source.polygons), len(source.loops), settings.levels)
-    if estimate > limit:
-        raise Cancel(messages.too_large_message(name, estimate, settings.levels, limit))
+    data = messages.carried_values(*data_counts(job.objects[0], source))
+    if messages.run_bytes(estimate, data) > messages.run_bytes(limit):
+        raise Cancel(messages.too_large_message(name, estimate, settings.levels, limit, data))
+
+
+def check_names(obj, mesh):
+    """Refuse vertex groups whose names the result's attributes take (``position``,
+    ``custom_normal``, a UV map's or an attribute's name, an internal ``.`` name):
+    writing them would clobber that data.
+
+    Raises
+    ------
+    Cancel
+    """
+    taken = {attribute.name for attribute in mesh.attributes} | set(RESERVED_NAMES)
+    for group in obj.vertex_groups:
+        if group.name.startswith(".") or group.name in taken:
+            raise Cancel(messages.reserved_group_message(obj.name, group.name))
+
+
+def data_counts(obj, mesh):
+    """What a run carries besides the geometry (for the size estimate).
+
+    Returns
+    -------
+    point, corner, face : int
+        Values per element of the carried attributes of each domain (UV maps
+        count as corner values, shape keys as three point values each).
+    groups : int
+        Vertex groups.
+    """
+    point = corner = face = 0
+    for attribute in mesh.attributes:
+        if (attribute.name.startswith(".") or attribute.name in mesh_io.HANDLED_ATTRIBUTES
+                or not attributes.carried(attribute)):
+            continue
+        width = attributes.LAYOUT[attribute.data_type][1]
+        if attribute.domain == 'POINT':
+            point += width
+        elif attribute.domain == 'CORNER':
+            corner += width
+        else:
+            face += width
+    if len(mesh.uv_layers):
+        corner -= 2  # the first UV map is part of the plain run's memory
+    if mesh.shape_keys is not None:
+        point += 3 * len(mesh.shape_keys.key_blocks)
+    return point, corner, face, (len(obj.vertex_groups) if obj is not None else 0)
 
 
 #: Plans and results of recent runs (see cache.py): redo with other blend
@@ -302,8 +363,15 @@ def compute_job(job, settings, props, reports):
     except SubdivisionError as error:
         raise Cancel(messages.object_message(obj.name, error)) from error
 
+    overflow = mesh_io.overflowing_vertices(result)
+    if overflow:
+        raise Cancel(messages.overflow_message(obj.name, overflow, settings.scheme))
     for warning in result.warnings:
         reports.append(('WARNING', messages.object_message(obj.name, warning)))
+    for user in job.objects:
+        seam = mesh_io.mirror_seam_vertices(user, mesh_input)
+        if seam:
+            reports.append(('WARNING', messages.mirror_message(user.name, seam)))
     dropped = mesh_io.dropped_data(mesh)
     if dropped:
         reports.append(('WARNING', messages.dropped_data_message(obj.name, dropped)))
@@ -318,16 +386,11 @@ def compute_job(job, settings, props, reports):
         mesh_input.attributes, mesh_input.shape_keys, mesh_input.vertex_groups)))
 
 
-def note_context(job, settings, reports, props=None):
+def note_context(job, settings, reports):
     """INFO reports on what the run does to an object's other data."""
-    if props is not None and deform.follows(props, job.objects, job.source,
-                                            getattr(props, "keep_cage", True)):
-        reports.extend(deform.notes(job.objects[0], settings))
-    else:
-        for obj in job.objects:
-            if len(obj.modifiers):
-                reports.append(('INFO', messages.modifiers_message(obj.name,
-                                                                   len(obj.modifiers))))
+    for obj in job.objects:
+        if len(obj.modifiers):
+            reports.append(('INFO', messages.modifiers_message(obj.name, len(obj.modifiers))))
     if job.source.has_custom_normals and settings.normal_weighting != 'CUSTOM':
         reports.append(('INFO', messages.custom_normals_replaced_message(job.objects[0].name)))
 
@@ -365,7 +428,7 @@ def compute_all(objects, props, reports, limit=preferences.DEFAULT_MAX_FACES, pr
         progress.begin(2 * len(jobs))
     for step, job in enumerate(jobs, start=1):
         compute_job(job, settings, props, reports)
-        note_context(job, settings, reports, props)
+        note_context(job, settings, reports)
         if progress is not None:
             progress.update(step)
     return jobs
@@ -395,6 +458,134 @@ def reusable(job):
     return 'DATA' if stored.result_data == data else 'TOPOLOGY'
 
 
+#: Properties of a props holder that are not settings of the result.
+NOT_SETTINGS = frozenset({"rna_type", "name", "live", "cage", "result_digest", "result_topology",
+                          "result_data", "result_name", "editing_cage", "status", "keep_cage"})
+
+
+def settings_signature(props):
+    """Hash of every setting of a props holder (the operator's or an object's)."""
+    rna = getattr(props, "properties", props).bl_rna  # an operator's are on .properties
+    names = sorted(prop.identifier for prop in rna.properties
+                   if prop.identifier not in NOT_SETTINGS and not prop.identifier.startswith("bl_"))
+    return content_digest(tuple((name, getattr(props, name)) for name in names))
+
+
+def written_digest(job, owner, keep, props):
+    """The ``result_digest`` of a mesh just written (:func:`cage.compose_digest`).
+
+    A reblend (``keep == 'DATA'``) wrote only the normals and blend weights: the
+    rest is what the stored digest was checked against, and is kept from it.
+    """
+    parts = cage.split_digest(owner.subdivision_shading.result_digest) if keep == 'DATA' else None
+    if parts is not None:
+        data, weights = parts[0], parts[2]
+    else:
+        data = cage.data_digest(owner, job.mesh)
+        weights = cage.weights_digest(attributes.read_all_vertex_group_weights(owner, job.mesh))
+    return cage.compose_digest(data, cage.ours_digest(job.mesh), weights,
+                               settings_signature(props))
+
+
+def plan_writes(jobs, props, keep_cage):
+    """Before anything is written: what each write keeps, which meshes already hold
+    their output (a run with unchanged settings on an unchanged cage writes
+    nothing, so a depsgraph handler that runs the operator settles), and a last
+    check of the vertex-group weights of the meshes that will be written (they
+    are read in bulk only here: reading them makes temporary data).
+
+    Raises
+    ------
+    Cancel
+    """
+    signature = settings_signature(props)
+    for job in jobs:
+        job.keep = reusable(job)
+        owner = job.objects[0]
+        static = job.cage is not None and job.cage != job.mesh
+        parts = cage.split_digest(owner.subdivision_shading.result_digest)
+        job.unchanged = (keep_cage and static and job.keep == 'DATA' and parts is not None
+                         and parts[3] == signature)
+        if static and not job.unchanged:
+            message = cage.weights_edited_message(owner, attributes.read_all_vertex_group_weights)
+            if message is not None:
+                raise Cancel(message)
+
+
+#: Settings of the object kept with a backup (a failed write puts them back).
+STORED = ("cage", "result_digest", "result_topology", "result_data", "result_name",
+          "editing_cage")
+
+
+@dataclass
+class Backup:
+    """A mesh as it was before its write, and what its objects stored."""
+
+    mesh: object
+    copy: object
+    stored: list  # (object, {name: value})
+
+
+def back_up(job):
+    """A copy of the mesh a write changes, and its objects' stored settings."""
+    users = [obj for obj in bpy.data.objects if obj.data == job.mesh]
+    stored = [(obj, {name: getattr(obj.subdivision_shading, name)
+                     for name in STORED + SETTING_NAMES}) for obj in users]
+    copy = job.mesh.copy()
+    copy.name = job.mesh.name + " (backup)"
+    return Backup(job.mesh, copy, stored)
+
+
+def roll_back(backups, meshes_before):
+    """Put every backed-up mesh back (under its name, for every user) and remove the
+    cages the failed writes made."""
+    with suspend_live():
+        for backup in reversed(backups):
+            name = backup.mesh.name
+            backup.mesh.user_remap(backup.copy)
+            bpy.data.meshes.remove(backup.mesh)
+            backup.copy.name = name
+            for obj, values in backup.stored:
+                for key, value in values.items():
+                    if getattr(obj.subdivision_shading, key) != value:
+                        setattr(obj.subdivision_shading, key, value)
+        for mesh in list(bpy.data.meshes):
+            if mesh.as_pointer() not in meshes_before and mesh.users <= int(mesh.use_fake_user):
+                bpy.data.meshes.remove(mesh)
+
+
+def write_all(jobs, props, keep_cage, progress):
+    """Phase two: write every job, or none: a write that raises puts every mesh
+    written so far back as it was (from a copy made before its write).
+
+    Returns
+    -------
+    list
+        What the writes returned (objects of deforming results).
+
+    Raises
+    ------
+    Cancel
+    """
+    backups, returned = [], []
+    meshes_before = {mesh.as_pointer() for mesh in bpy.data.meshes}
+    job = None
+    try:
+        for step, job in enumerate(jobs, start=len(jobs) + 1):
+            if not job.unchanged and job.keep != 'DATA':
+                backups.append(back_up(job))
+            returned += write_job(job, props, keep_cage) or []
+            progress.update(step)
+    except Exception as error:  # whatever failed: nothing of the run stays written
+        roll_back(backups, meshes_before | {b.copy.as_pointer() for b in backups})
+        backups = []
+        raise Cancel(messages.write_failed_message(job.objects[0].name, error)) from error
+    finally:
+        for backup in backups:
+            bpy.data.meshes.remove(backup.copy)
+    return returned
+
+
 def write_job(job, props, keep_cage=True):
     """Write one computed mesh and store the settings on its objects.
 
@@ -408,13 +599,8 @@ def write_job(job, props, keep_cage=True):
         RESULTS.store(*job.cache_key, job.result)
         return job.result.normals
 
-    if deform.follows(props, job.objects, job.source, keep_cage):
-        return write_deforming(job, props, final_normals)
-    if job.cage is not None and job.cage == job.mesh:  # leaving the deforming result
-        deform.release_all(job.mesh)
-        for obj in cage.sharing_objects(job.mesh, (job.cage,)):
-            cage.forget(obj.subdivision_shading)
-        job.cage = None
+    if job.unchanged:  # the mesh holds this very output: nothing is written (or tagged)
+        return None
     owner = job.objects[0]
     new_cage = job.cage
     if keep_cage and new_cage is None:
@@ -427,40 +613,10 @@ def write_job(job, props, keep_cage=True):
             if obj.subdivision_shading != props:
                 copy_settings(props, obj.subdivision_shading)
         if keep_cage:  # the cage is the mesh's: every user of it gets it
-            # 'DATA': the positions and faces the stored digest was checked against
-            digest = (owner.subdivision_shading.result_digest if keep == 'DATA'
-                      else cage.mesh_digest(job.output.positions, job.output.corner_verts))
             cage.remember(cage.sharing_objects(job.mesh, (None, job.cage)), new_cage,
-                          digest, job.signature)
+                          written_digest(job, owner, keep, props), job.signature)
         elif job.cage is not None:  # every user of the mesh, as when it was made
             cage.release(job.cage, cage.sharing_objects(job.mesh, (job.cage,)))
-
-
-def write_deforming(job, props, final_normals):
-    """Write one computed mesh as a deforming result (deform.py).
-
-    The objects keep the cage as their own mesh (a static result from an
-    earlier run gives way to its cage first); the rest pose's result and the
-    tables go to helper data that a Geometry Nodes modifier reads after the
-    objects' deformers.  The cage is remembered as the object's own mesh.
-
-    Returns
-    -------
-    list of bpy.types.Object
-        The objects that got the deforming result.
-    """
-    if job.cage is not None and job.cage != job.mesh:
-        job.mesh = cage.restore(job.objects[0])
-    job.cage = job.mesh
-    objects = cage.sharing_objects(job.mesh, (None, job.mesh))
-    result_mesh = deform.write(job.mesh, objects, job.output, job.result, final_normals)
-    visualize.write_after_run(result_mesh, props.visualize, job.blend_weights)
-    with suspend_live():
-        for obj in objects:
-            if obj.subdivision_shading != props:
-                copy_settings(props, obj.subdivision_shading)
-        cage.remember(objects, job.mesh, "")
-    return objects
 
 
 class Progress:
@@ -512,14 +668,21 @@ def apply(context, objects, props, keep_cage=True):
     reports : list of (str, str)
         ``(level, text)`` reports, ordered for display.
     """
-    global LAST_RUN
+    global LAST_RUN, _running
+    if _running:  # a handler (depsgraph, frame change) called the operator during a run
+        return False, [('ERROR', messages.busy_message())]
     reports = []
     LAST_RUN = record = RunRecord()
+    _running = True
     try:
         record.ok, record.reports = _apply(context, objects, props, keep_cage, reports, record)
         return record.ok, record.reports
     finally:
+        _running = False
         release_scratch()  # the engine's work array (ops_subdiv.stencils)
+
+
+_running = False
 
 
 def _apply(context, objects, props, keep_cage, reports, record):
@@ -531,13 +694,12 @@ def _apply(context, objects, props, keep_cage, reports, record):
         except Cancel as error:
             reports.append(('ERROR', str(error)))
             return False, messages.ordered_reports(reports)
-        deforming = []
-        for step, job in enumerate(jobs, start=len(jobs) + 1):
-            deforming += write_job(job, props, keep_cage) or []
-            progress.update(step)
-    for obj in deforming:  # the evaluated result tells whether the deformed cage fits
-        if (message := deform.problem(obj, context.evaluated_depsgraph_get())) is not None:
-            reports.append(('WARNING', message))
+        try:
+            plan_writes(jobs, props, keep_cage)
+            write_all(jobs, props, keep_cage, progress)
+        except Cancel as error:
+            reports.append(('ERROR', str(error)))
+            return False, messages.ordered_reports(reports)
     record.n_objects = sum(len(job.objects) for job in jobs)
     record.faces_in = sum(job.faces_in for job in jobs)
     record.faces_out = sum(job.faces_out for job in jobs)
