@@ -966,6 +966,7 @@ def sub_panel_step(live, rest):
                     inside, outside = (middle, outside) if value == path else (inside, middle)
                 edges.append(inside)
             levels = {"left": edges[0], "right": edges[1], "resolution": 1}
+    yield from act(f"move {vx} {vy}", "sync")  # no button highlighted, no tooltip
     info["fit"] = label_fit(levels) if levels else None
     info["settings_unchanged"] = settings_of(props) == settings_before
     info["status"] = props.status
