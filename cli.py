@@ -542,6 +542,29 @@ def process(conversion, request, say):
             f"{hint}, {end - start:.2f} s -> {conversion.output}")
 
 
+def _convert_all(conversions, request, failed):
+    """Process every conversion; the names of the failed ones go to ``failed``."""
+    for number, conversion in enumerate(conversions, 1):
+        prefix = f"[{number}/{len(conversions)}] {conversion.name}"
+
+        def say(text, prefix=prefix):
+            if not request.quiet:
+                _print(f"{prefix}: {text}")
+        try:
+            summary = process(conversion, request, say)
+        except InputError as error:
+            _print(f"{prefix}: error: {error}")
+            failed.append(conversion.name)
+            continue
+        except Exception as error:  # a bug: report it, go on with the others
+            _print(f"{prefix}: error: internal error: {type(error).__name__}: "
+                   f"{operator_message(error)}")
+            failed.append(conversion.name)
+            continue
+        if not request.quiet:
+            _print(f"{prefix}: {summary}")
+
+
 def run_command(argv):
     """The command without its last-resort error handling (see :func:`execute`).
 
@@ -565,25 +588,11 @@ def run_command(argv):
         for note in notes:
             _print(f"note: {note}")
     failed = []
-    for number, conversion in enumerate(conversions, 1):
-        prefix = f"[{number}/{len(conversions)}] {conversion.name}"
-
-        def say(text, prefix=prefix):
-            if not request.quiet:
-                _print(f"{prefix}: {text}")
-        try:
-            summary = process(conversion, request, say)
-        except InputError as error:
-            _print(f"{prefix}: error: {error}")
-            failed.append(conversion.name)
-            continue
-        except Exception as error:  # a bug: report it, go on with the others
-            _print(f"{prefix}: error: internal error: {type(error).__name__}: "
-                   f"{operator_message(error)}")
-            failed.append(conversion.name)
-            continue
-        if not request.quiet:
-            _print(f"{prefix}: {summary}")
+    run.MAX_FACES_OVERRIDE = request.max_faces
+    try:
+        _convert_all(conversions, request, failed)
+    finally:
+        run.MAX_FACES_OVERRIDE = None
     if len(conversions) > 1 and not request.quiet:
         done = len(conversions) - len(failed)
         text = f"{done} of {len(conversions)} inputs written"

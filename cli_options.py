@@ -27,7 +27,8 @@ EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
 
 #: Options of the command itself; a property whose option name would clash
 #: with one of them is offered as ``--setting-<name>`` instead.
-OWN_OPTIONS = {"--help", "--output", "--format", "--objects", "--save", "--quiet"}
+OWN_OPTIONS = {"--help", "--output", "--format", "--objects", "--save", "--quiet",
+               "--max-faces"}
 
 #: Property types offered as options (pointers and collections are not).
 OPTION_TYPES = {'BOOLEAN', 'INT', 'FLOAT', 'STRING', 'ENUM'}
@@ -231,6 +232,16 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
 def _format_name(text):
     return text.lower().lstrip(".")
 
@@ -281,6 +292,12 @@ def build_parser(specs):
         help="without -o: save the processed .blend files in place")
     parser.add_argument(
         "-q", "--quiet", action="store_true", help="print only errors")
+    parser.add_argument(
+        "--max-faces", type=_positive_int, metavar="N",
+        help="refuse a mesh whose result would have more faces than this, counted for a "
+             "plain mesh (one that carries many attributes, UV maps or vertex groups "
+             "reaches the same memory sooner); default: the preferences' limit "
+             "(8,000,000 faces, about 10 GB while computing)")
     group = parser.add_argument_group(
         "subdivision settings",
         "the properties of bpy.ops.object.subdivision_shading; "
@@ -316,6 +333,7 @@ class Request:
     objects: list = None
     save: bool = False
     quiet: bool = False
+    max_faces: int = None
     options: dict = field(default_factory=dict)  # operator keyword arguments
 
 
@@ -369,7 +387,8 @@ def parse_command_line(argv, specs):
         raise UsageError("argument --objects: no object name given")
     return Request(inputs=list(namespace.inputs), output=namespace.output,
                    format=namespace.format, objects=objects, save=namespace.save,
-                   quiet=namespace.quiet, options=options_from_namespace(namespace, specs))
+                   quiet=namespace.quiet, max_faces=namespace.max_faces,
+                   options=options_from_namespace(namespace, specs))
 
 
 def check_settings(options, specs):

@@ -48,6 +48,17 @@ class RunRecord:
 #: The last run's record (:func:`apply` fills it).
 LAST_RUN = RunRecord()
 
+#: The largest output (faces) for runs of the command (``--max-faces``); None:
+#: the preferences' limit.
+MAX_FACES_OVERRIDE = None
+
+
+def max_output_faces(context):
+    """The output-size limit of a run: the command's, else the preferences'."""
+    if MAX_FACES_OVERRIDE is not None:
+        return MAX_FACES_OVERRIDE
+    return preferences.max_output_faces(context)
+
 
 @dataclass
 class MeshJob:
@@ -689,7 +700,7 @@ def _apply(context, objects, props, keep_cage, reports, record):
     """:func:`apply` without the clean-up; ``record`` gets the counts."""
     with Progress(context) as progress:
         try:
-            jobs = compute_all(objects, props, reports, preferences.max_output_faces(context),
+            jobs = compute_all(objects, props, reports, max_output_faces(context),
                                progress)
         except Cancel as error:
             reports.append(('ERROR', str(error)))

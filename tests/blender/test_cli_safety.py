@@ -427,3 +427,28 @@ def test_a_ply_blender_wrote_passes_the_header_check(cli, tmp_path, ascii_format
     out = tmp_path / "out.obj"
     assert cli.execute(["--levels", "1", "-o", str(out), str(path)]) == 0
     assert n_faces(out) == 1968  # Catmull-Clark: one quad per corner of the 500 faces
+
+
+# --- 6. the face limit on the command line ------------------------------------------
+
+def test_max_faces_sets_the_limit_of_the_command(cli, capsys, tmp_path):
+    cube = write_cube(tmp_path / "cube.obj")
+    out = tmp_path / "out.obj"
+    assert cli.execute(["--max-faces", "1000", "--levels", "4", "-o", str(out), str(cube)]) == 1
+    last = error_lines(capsys.readouterr().err)[-1]
+    assert "about 1,536 faces at 4 levels" in last and "the limit is 1,000 faces" in last
+    assert not out.exists()
+    assert cli.execute(["--max-faces", "2000", "--levels", "4", "-o", str(out), str(cube)]) == 0
+    assert n_faces(out) == 1536
+
+
+def test_max_faces_applies_to_that_command_only(cli, tmp_path):
+    from subdivision_shading import run
+    cube = write_cube(tmp_path / "cube.obj")
+    cli.execute(["--max-faces", "1000", "-o", str(tmp_path / "out.obj"), str(cube)])
+    assert run.MAX_FACES_OVERRIDE is None
+
+
+def test_max_faces_must_be_a_positive_integer(cli, capsys):
+    assert cli.execute(["--max-faces", "0", "-o", "x.obj", "x.obj"]) == 2
+    assert "--max-faces: must be at least 1" in capsys.readouterr().err
