@@ -214,7 +214,55 @@ def _first_corner(ids, n):
     return out
 
 
-def smooth_corners(plan, corner_values, single=False):
+def limit_level(topo, ids, values):
+    """Face-varying values moved to their limit, with linear boundaries.
+
+    Inside an island a value takes the scheme's smooth limit mask over its
+    face-varying ring (:mod:`.limit`: Catmull-Clark ``n/(n+5)``,
+    ``4/(n(n+5))`` per edge neighbour and ``1/(n(n+5))`` per opposite corner;
+    Loop ``1 - n chi`` and ``chi``); on seams and boundaries values already
+    stay where they are, which is their limit.  Blender's modifier with
+    ``use_limit_surface`` evaluates UV maps at the limit too.
+
+    Parameters
+    ----------
+    topo : Topology
+        The finest level (quads or triangles).
+    ids : (C,) int
+    values : (n, k) float
+
+    Returns
+    -------
+    (n, k) float, the same dtype as ``values``
+    """
+    cv, nxt = topo.corner_verts, topo.corner_next
+    _, rough_vert = _smooth_half_edges(topo, ids)
+    inner = ~rough_vert[cv]
+    n = topo.valence[cv].astype(np.float64)
+    quads = uniform_face_size(topo) == 4
+    if quads:
+        face_w = np.where(n == 4, 1.0 / 36.0, 1.0 / (n * (n + 5.0)))
+        edge_w = np.where(n == 4, 1.0 / 9.0, 4.0 * face_w)
+    else:
+        edge_w = np.where(n == 6, 1.0 / 12.0, 1.0 / (n + 3.0 / (8.0 * loop_beta(n))))
+        face_w = np.zeros_like(n)
+    own = 1.0 - n * (edge_w + face_w)  # per corner: its vertex's own weight, times 1/n below
+    out = values.astype(np.float64)
+    n_ids = values.shape[0]
+    touched = np.zeros(n_ids, dtype=bool)
+    touched[ids[inner]] = True
+    sums = np.zeros_like(out)
+    val = values.astype(np.float64)
+    for k in range(values.shape[1]):
+        share = edge_w * val[ids[nxt], k] + own / n * val[ids, k]
+        if quads:
+            share += face_w * val[ids[nxt[nxt]], k]
+        sums[:, k] = np.bincount(ids[inner], weights=share[inner], minlength=n_ids)
+    out[touched] = sums[touched]
+    return out.astype(values.dtype)
+
+
+def smooth_corners(plan, corner_values, single=False, limit=False):
     """Carry per-corner values through every level of a Catmull-Clark or Loop
     plan with ``'PRESERVE_BOUNDARIES'``.
 
@@ -227,6 +275,8 @@ def smooth_corners(plan, corner_values, single=False):
         Compute in float32, the precision Blender stores UV maps in (and
         OpenSubdiv, behind Blender's modifier, computes them in): about 1.6x
         faster on large meshes, within 3e-7 of float64 for values in [0, 1].
+    limit : bool
+        Move the values to their limit at the finest level (:func:`limit_level`).
 
     Returns
     -------
@@ -243,8 +293,10 @@ def smooth_corners(plan, corner_values, single=False):
         step = smooth_level if level.split == "QUADS" else smooth_level_triangles
         ids, values = step(topo, ids, values)
         topo = level.topology
+    if limit:
+        values = limit_level(topo, ids, values)
     out = _gather_rows(values, ids)
     return out[:, 0] if squeeze else out
 
 
-__all__ = ["UV_SMOOTH", "fvar_ids", "smooth_level", "smooth_corners"]
+__all__ = ["UV_SMOOTH", "fvar_ids", "smooth_level", "limit_level", "smooth_corners"]

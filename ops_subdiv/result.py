@@ -153,7 +153,9 @@ class SubdivisionResult:
             ``'NONE'``: linear inside each coarse face.  ``'PRESERVE_BOUNDARIES'``
             (Blender's default for UV maps): the scheme's masks inside each UV
             island, linear along seams and boundaries (:mod:`.facevarying`;
-            Catmull-Clark and Loop; Butterfly always interpolates linearly).
+            Catmull-Clark and Loop; Butterfly always interpolates linearly),
+            taken to their limit inside the islands when the positions are on
+            the limit surface, as Blender's modifier does.
 
         Returns
         -------
@@ -165,12 +167,13 @@ class SubdivisionResult:
             raise SubdivisionError(
                 f"uv_smooth must be one of {', '.join(UV_SMOOTH)}; got {uv_smooth!r}")
         values = np.asarray(values)
-        key = (uv_smooth, values.shape, values.dtype.str, values.tobytes())
+        limit = uv_smooth == "PRESERVE_BOUNDARIES" and self.has_limit_normals
+        key = (uv_smooth, limit, values.shape, values.dtype.str, values.tobytes())
         cache = self.plan.corner_cache  # corner data depends on the faces only, not positions
         if key in cache:  # a redo, or a deformed cage with the same UVs
             return cache[key]
         if uv_smooth == "PRESERVE_BOUNDARIES" and self.settings.scheme != "BUTTERFLY":
-            out = smooth_corners(self.plan, values, single=True)
+            out = smooth_corners(self.plan, values, single=True, limit=limit)
         else:
             out = self.plan.per_corner(values)
             for level in self.levels:

@@ -194,3 +194,58 @@ def test_shape_keys_follow_the_positions_to_the_limit(clean_scene, addon):
     blocks["Up"].data.foreach_get("co", moved)
     np.testing.assert_allclose(moved.reshape(-1, 3) - basis.reshape(-1, 3),
                                np.tile([0.0, 0.0, 0.5], (len(obj.data.vertices), 1)), atol=1e-6)
+
+
+def uv_object(name):
+    import os
+    from meshes import DATA
+    from objfile import read_obj_uv
+    p, cv, fo, uv = read_obj_uv(os.path.join(DATA, name))
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata(p.tolist(), [], faces_of(cv, fo))
+    mesh.uv_layers.new(name="UV")
+    mesh.attributes["UV"].data.foreach_set("vector", uv.astype(np.float32).ravel())
+    obj = bpy.data.objects.new(name, mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    return obj, p, cv, fo, uv
+
+
+def nearest_index(ours, theirs):
+    tree = KDTree(theirs.shape[0])
+    for i, co in enumerate(theirs):
+        tree.insert(co, i)
+    tree.balance()
+    return np.array([tree.find(co)[1] for co in ours])
+
+
+@pytest.mark.parametrize("uv_smooth", ["PRESERVE_BOUNDARIES", "NONE"])
+@pytest.mark.parametrize("levels", [1, 2])
+@pytest.mark.parametrize("name", ["catmark_fvar_bound1.obj", "spot_control_mesh.obj"])
+def test_uvs_on_the_limit_match_blenders_modifier(clean_scene, name, levels, uv_smooth):
+    # the modifier evaluates UV maps at the limit too (inside islands; linear seams stay)
+    obj, p, cv, fo, uv = uv_object(name)
+    ours = subdivide(p, cv, fo, levels=levels)
+    our_uv = ours.interpolate_corners(uv, uv_smooth)
+    mod = obj.modifiers.new("limit", 'SUBSURF')
+    mod.levels, mod.quality, mod.use_limit_surface, mod.use_creases = levels, QUALITY, True, False
+    mod.uv_smooth = uv_smooth
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    mesh = evaluated.to_mesh()
+    bp, bcv, bfo = mesh_arrays(mesh)
+    buv = np.empty(len(mesh.loops) * 2, np.float32)
+    mesh.attributes["UV"].data.foreach_get("vector", buv)
+    buv = buv.reshape(-1, 2)
+    evaluated.to_mesh_clear()
+    vmap = nearest_index(ours.positions, bp)
+    centre = lambda pos, c, f: np.add.reduceat(pos[c], f[:-1], axis=0) / np.diff(f)[:, None]  # noqa
+    fmap = nearest_index(centre(ours.positions, ours.corner_verts, ours.face_offsets),
+                         centre(bp, bcv, bfo))
+    worst = 0.0
+    for f in range(ours.n_faces):
+        theirs = {int(bcv[k]): buv[k] for k in range(bfo[fmap[f]], bfo[fmap[f] + 1])}
+        for c in range(ours.face_offsets[f], ours.face_offsets[f + 1]):
+            worst = max(worst, np.abs(theirs[int(vmap[ours.corner_verts[c]])] - our_uv[c]).max())
+    assert worst < 1e-6
+    if uv_smooth == "PRESERVE_BOUNDARIES":  # and the limit moved them: something to see
+        refined = subdivide(p, cv, fo, levels=levels, use_limit_surface=False)
+        assert np.abs(refined.interpolate_corners(uv, uv_smooth) - our_uv).max() > 1e-4

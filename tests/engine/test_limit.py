@@ -502,3 +502,17 @@ def test_one_plan_serves_the_limit_on_and_off():
     assert timings["limit"] > 0
     np.testing.assert_array_equal(evaluate(plan, p, off).positions,
                                   subdivide(p, cv, fo, off).positions)
+
+
+@pytest.mark.parametrize("scheme, mesh", [("LOOP", icosahedron()), ("CATMULL_CLARK", cube())])
+def test_uvs_without_seams_go_to_the_limit_with_the_positions(scheme, mesh):
+    # one island, no boundary: 'PRESERVE_BOUNDARIES' smooths like the positions,
+    # limit included (Blender's modifier: tests/blender/test_limit_modifier.py)
+    p, cv, fo = mesh
+    per_vertex = np.random.default_rng(5).random((p.shape[0], 2))
+    r = subdivide(p, cv, fo, scheme=scheme, levels=2)
+    got = r.interpolate_corners(per_vertex[cv], "PRESERVE_BOUNDARIES")
+    expected = r.interpolate_vertices(per_vertex, "SUBDIVISION")[r.corner_verts]
+    assert np.allclose(got, expected, atol=1e-6)  # float32, as Blender stores UVs
+    off = subdivide(p, cv, fo, scheme=scheme, levels=2, use_limit_surface=False, plan=r.plan)
+    assert np.abs(off.interpolate_corners(per_vertex[cv], "PRESERVE_BOUNDARIES") - got).max() > 1e-3
