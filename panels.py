@@ -122,6 +122,23 @@ def draw_sections(layout, props, prefix):
     return bodies
 
 
+#: Characters of one label line at the sidebar's default width (measured in the
+#: real window: 34 fit, the status line of 57 did not).
+LINE_CHARACTERS = 34
+
+
+def wrapped(text, width=LINE_CHARACTERS):
+    """A long text as lines of at most ``width`` characters, broken at spaces
+    (a longer word stands on a line of its own)."""
+    lines = []
+    for word in text.split():
+        if lines and len(lines[-1]) + 1 + len(word) <= width:
+            lines[-1] += " " + word
+        else:
+            lines.append(word)
+    return lines
+
+
 #: Modifiers that move vertices without changing the topology: after a run they
 #: act on the subdivided mesh, whose shading normals were computed at rest.
 DEFORM_MODIFIERS = frozenset({
@@ -198,7 +215,8 @@ class VIEW3D_PT_subdivision_shading(bpy.types.Panel):
         row.prop(props, "live", toggle=True, icon='REC')
         if props.status:
             icon = 'ERROR' if props.status.startswith("Error") else 'INFO'
-            layout.label(text=props.status, icon=icon)
+            for number, line in enumerate(wrapped(props.status)):
+                layout.label(text=line, icon=icon if number == 0 else 'BLANK1')
         for text, icon in panel_warnings(obj, props, preferences.max_output_faces(context)):
             layout.label(text=text, icon=icon)
         draw_cage(layout, props)
@@ -223,7 +241,10 @@ def draw_cage(layout, props):
 
 def draw_viewport_buttons(layout):
     """The Show buttons: Solid mode with attribute colours, or back to materials."""
-    row = layout.row(align=True, heading="Show")
+    split = layout.split(factor=0.4)
+    split.alignment = 'RIGHT'
+    split.label(text="Show")
+    row = split.row(align=True)
     for kind, text in (('BLEND_WEIGHTS', "Weights"), ('NORMAL_ANGLE', "Angle"),
                        ('NONE', "Material")):
         row.operator("view3d.subdivision_shading_show", text=text).kind = kind

@@ -121,7 +121,7 @@ check(bool(f3.get("faces_changed")) and f3.get("last_operator") == OPERATOR,
 # run.live_update via messages.summary_message) is wider than the sidebar: Blender
 # draws "Subdivision Shadi...500 -> 7872 faces".  The add-on's owners shorten it;
 # then set this to False (an XPASS fails the run until then).
-STATUS_LINE_EXPECTED_TO_FAIL = True
+STATUS_LINE_EXPECTED_TO_FAIL = False
 
 level1 = corners  # Catmull-Clark: one face per corner of the input
 level2 = 4 * (corners or -1)
@@ -201,15 +201,20 @@ labels = fit.get("labels") or []
 status_text = subs.get("status") or None
 clipped = [f"{item['text']!r} ({item['kind']}: {item['width']} px, {item['available']} px "
            f"there, {item['spare']} spare)" for item in labels
-           if item["spare"] < 0 and item["text"] != status_text]
+           if item["spare"] < 0 and not (status_text and item["text"] in status_text)]
 check(bool(labels) and not clipped,
       f"14 every label of the open panel fits the sidebar ({len(labels)} texts measured with "
       "blf against the measured Levels field; the status line apart)",
       {"clipped": clipped, **pick(fit, "field", "row_width", "ui_scale")} if labels
       else "no measurement: the Levels field was not found")
-status_items = [item for item in labels if item["text"] == status_text]
-check(bool(status_items) and all(item["spare"] >= 0 for item in status_items),
-      "14 the Live status line fits the sidebar",
+# the status is drawn as one or more lines (panels.wrapped): every line must fit, and
+# together they must give the whole status
+status_items = [item for item in labels
+                if status_text and item["kind"] == "label" and not item["in_box"]
+                and item["section"] is None and item["text"] and item["text"] in status_text]
+check(bool(status_items) and all(item["spare"] >= 0 for item in status_items)
+      and " ".join(item["text"] for item in status_items) == status_text,
+      "14 the Live status line fits the sidebar (wrapped into lines)",
       {"expected failure": "the status text is too long for the sidebar "
        "(STATUS_LINE_EXPECTED_TO_FAIL)" if STATUS_LINE_EXPECTED_TO_FAIL else None,
        "status": status_items or status_text},

@@ -138,7 +138,7 @@ class FakeLayout:
     def column(self, **_kw):
         return FakeLayout(self.record, self)
 
-    row = box = column
+    row = box = split = column
 
     def prop(self, data, name, **_kw):
         assert name in data.bl_rna.properties, name

@@ -16,6 +16,8 @@ ESSENTIALS = {"scheme", "levels", "normal_level", "blend_factor", "live"}
 #: (measured on the real window: a 34-character label is drawn whole).
 LABEL_CHARACTERS = 34
 
+LONG_STATUS = "Subdivision Shading: 1 mesh (1 object), 500 -> 7872 faces"
+
 
 def test_closed_sub_panels_leave_only_the_essentials(addon):
     add_cube()
@@ -118,3 +120,18 @@ def test_the_redo_panel_draws_the_essentials_and_the_same_sub_panels(addon):
     assert [name for name, _closed in layout.panels] == [
         "SUBDIVISION_SHADING_OT_subdivision", "SUBDIVISION_SHADING_OT_normals",
         "SUBDIVISION_SHADING_OT_blend", "SUBDIVISION_SHADING_OT_viewport"]
+
+
+def test_a_long_live_status_is_wrapped_into_lines_that_fit(addon):
+    obj = add_cube()
+    obj.subdivision_shading.status = LONG_STATUS
+    labels = draw_panel().labels
+    assert " ".join(labels[labels.index("Subdivision Shading: 1 mesh (1"):][:2]) == LONG_STATUS
+    assert max(len(label) for label in labels) <= LABEL_CHARACTERS
+
+
+def test_wrapping_keeps_every_word_in_order():
+    from subdivision_shading.panels import wrapped
+    text = "'Suzanne' was edited after Subdivision Shading; a new run starts from its cage"
+    lines = wrapped(text, width=20)
+    assert " ".join(lines) == text and max(map(len, lines)) <= 20
