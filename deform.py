@@ -58,7 +58,7 @@ GROUP_PREFIX = "Subdivision Shading: "
 #: An ID property on those node groups, so they are told from an artist's.
 GROUP_TAG = "subdivision_shading_deform"
 #: ID property of the shared gather groups, with the version of their layout.
-GATHER_TAG, GATHER_VERSION = "subdivision_shading_gather", 1
+GATHER_TAG, GATHER_VERSION = "subdivision_shading_gather", 2
 
 #: Modifier types that move vertices without changing the topology.
 DEFORM_MODIFIERS = frozenset({
@@ -78,8 +78,8 @@ LEVEL_ROW = "subdivision_shading_level_row"
 BLEND = "subdivision_shading_blend_weight"
 #: Point attribute of the tables: the vertex of the base mesh a row's normal is.
 MESH_VERTEX = "subdivision_shading_mesh_vertex"
-#: Point attributes of the tables: each row's block, and its combine or finish range.
-PART, EXTRA_PART = "part", "extra_part"
+#: Point attribute of the tables: each row's block.
+PART = "part"
 #: Attribute of the base mesh: its base normals, computed once per evaluation.
 BASE_NORMAL = "subdivision_shading_base_normal"
 #: Attribute of the tables: a level's positions and normals.
@@ -211,10 +211,8 @@ def _write_tables(obj, program):
     for j in range(program.width):
         _set_attribute(mesh, f"c{j}", 'INT', 'POINT', program.cols[j])
         _set_attribute(mesh, f"w{j}", 'FLOAT', 'POINT', program.weights[j])
-    part, spans, ranges, extra = _parts(program)
+    part, _ = _parts(program)
     _set_attribute(mesh, PART, 'INT', 'POINT', part)
-    if ranges:
-        _set_attribute(mesh, EXTRA_PART, 'INT', 'POINT', extra)
     if program.base.stored_rows is not None:
         start, stop = program.base.stored_rows
         vertex = np.full(program.n_rows, -1, dtype=np.int32)
@@ -463,40 +461,24 @@ def gather_group(width, domain='POINT'):
 
 
 def _parts(program):
-    """Number the parts of the tables that the tree selects.
+    """Number the blocks of the tables (the tree selects a block by its number).
 
     Returns
     -------
     part : (n_rows,) int32
-        Per row: the number of its block, or of a combine or finish range
-        (a row is in one block, and may be in one combine or finish too:
-        those are numbered in a second attribute).
+        Per row: the number of its block.
     spans : dict
         ``{(start, stop): number}`` of every block.
-    ranges : dict
-        ``{(start, stop): number}`` of every combine and finish range.
-    extra : (n_rows,) int32
-        Per row: the number of its combine or finish range, or -1.
     """
     part = np.full(program.n_rows, -1, dtype=np.int32)
-    extra = np.full(program.n_rows, -1, dtype=np.int32)
-    spans, ranges = {}, {}
-    stages = list(program.positions) + [s for s in program.normals
-                                        if not any(s is p for p in program.positions)]
-    for stage in stages:
+    spans = {}
+    for stage in list(program.positions) + list(program.normals):
         for block in stage.blocks:
             key = (block.start, block.stop)
             if key not in spans:
                 spans[key] = len(spans)
                 part[block.start:block.stop] = spans[key]
-    for stage in stages:
-        for start, stop, _ in stage.combines:
-            ranges.setdefault((start, stop), len(spans) + len(ranges))
-        if stage.finish is not None:
-            ranges.setdefault(tuple(stage.finish), len(spans) + len(ranges))
-    for (start, stop), number in ranges.items():
-        extra[start:stop] = number
-    return part, spans, ranges, extra
+    return part, spans
 
 
 def _run_stage(tree, parts, rows, stage, source, value, name, normalized=False,
@@ -506,7 +488,7 @@ def _run_stage(tree, parts, rows, stage, source, value, name, normalized=False,
     ``source`` and ``value`` are what the slots gather: a geometry and a
     field on its ``domain``.  ``parts`` is :func:`_parts` of the program.
     """
-    _, spans, ranges, _ = parts
+    _, spans = parts
     width = max(block.width for block in stage.blocks)
     gather = tree.node("GeometryNodeGroup")
     gather.node_tree = gather_group(width, domain)
@@ -517,18 +499,20 @@ def _run_stage(tree, parts, rows, stage, source, value, name, normalized=False,
         rows = tree.step("store", rows, sums[block.width], Name=name,
                          Part=spans[block.start, block.stop],
                          Normalize=bool(normalized and block.final))
-    for start, stop, offset in stage.combines:
-        rows = tree.step("spill", rows, Name=name, Part=ranges[start, stop], Offset=int(offset))
+    for start, stop, offset in stage.combines:  # ranges nest: selected by index
+        rows = tree.step("spill", rows, Name=name, Start=int(start), Stop=int(stop),
+                         Offset=int(offset))
     if normalized and stage.finish is not None:
-        rows = tree.step("finish", rows, Name=name, Part=ranges[tuple(stage.finish)])
+        rows = tree.step("finish", rows, Name=name, Start=int(stage.finish[0]),
+                         Stop=int(stage.finish[1]))
     return rows
 
 
 #: The steps a stage takes on the tables, as shared node groups: what each stores.
 STEPS = {
     "store": "the value (normalized if asked) on the rows of one block",
-    "spill": "each row of a combine range plus the row Offset further on",
-    "finish": "the rows of a finish range normalized",
+    "spill": "each row from Start to Stop plus the row Offset further on",
+    "finish": "the rows from Start to Stop normalized",
 }
 
 
@@ -550,18 +534,26 @@ def step_group(kind):
     if kind == "store":
         new("Value", in_out='INPUT', socket_type='NodeSocketVector')
     new("Name", in_out='INPUT', socket_type='NodeSocketString')
-    new("Part", in_out='INPUT', socket_type='NodeSocketInt')
     if kind == "store":
+        new("Part", in_out='INPUT', socket_type='NodeSocketInt')
         new("Normalize", in_out='INPUT', socket_type='NodeSocketBool')
+    else:
+        new("Start", in_out='INPUT', socket_type='NodeSocketInt')
+        new("Stop", in_out='INPUT', socket_type='NodeSocketInt')
     if kind == "spill":
         new("Offset", in_out='INPUT', socket_type='NodeSocketInt')
     new("Geometry", in_out='OUTPUT', socket_type='NodeSocketGeometry')
     tree = _Tree(group)
     group_in, group_out = tree.node("NodeGroupInput"), tree.node("NodeGroupOutput")
     given = {socket.name: socket for socket in group_in.outputs if socket.name}
-    part = tree.node("GeometryNodeInputNamedAttribute", data_type='INT')
-    part.inputs["Name"].default_value = PART if kind == "store" else EXTRA_PART
-    selection = tree.compare_int(part.outputs["Attribute"], 'EQUAL', given["Part"])
+    if kind == "store":
+        part = tree.node("GeometryNodeInputNamedAttribute", data_type='INT')
+        part.inputs["Name"].default_value = PART
+        selection = tree.compare_int(part.outputs["Attribute"], 'EQUAL', given["Part"])
+    else:
+        selection = tree.boolean('AND',
+                                 tree.compare_int(tree.index(), 'GREATER_EQUAL', given["Start"]),
+                                 tree.compare_int(tree.index(), 'LESS_THAN', given["Stop"]))
     current = tree.node("GeometryNodeInputNamedAttribute", data_type='FLOAT_VECTOR')
     tree.link(given["Name"], current.inputs["Name"])
     current = current.outputs["Attribute"]

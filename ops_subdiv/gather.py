@@ -134,8 +134,9 @@ class GatherProgram:
         Rows of the program (the vertices of every level, twice for levels
         whose normals need tables of their own).
     width : int
-        Slots per row: the width that all but :data:`SMALL_GROUP` of every
-        table's rows fit in (wider rows spill, see :meth:`_stage`); also ``cap``.
+        Slots per row: the width that all but :data:`SMALL_GROUP` of the rows of
+        the table with the most rows fit in (wider rows spill, see
+        :meth:`_stage`); also ``cap``.
     cols : (width, n_rows) int32
         What slot ``j`` of each row gathers (see :attr:`Stage.source`).
     weights : (width, n_rows) float32
@@ -186,7 +187,10 @@ class GatherProgram:
             if not flat:  # flat positions lie on the coarse faces, their own limit
                 position_tables.append(plan.limit_stencils().position)
             normal_tables.append(plan.normal_limit_stencil())
-        self.cap = max(_common_width(t) for t in position_tables + normal_tables)
+        # the widest table of a plan is a coarse level's (n-gons, poles); its rows are few,
+        # so the common width of the table with the most rows serves them all (the
+        # coarse rows spill), and the slots of every row stay few
+        self.cap = _common_width(max(position_tables + normal_tables, key=lambda t: t.n_rows))
         self._cols, self._weights, self._sizes, self.n_rows = [], [], [], 0
         origin = plan.cleaned.vertex_origin
         self.positions = []

@@ -190,3 +190,18 @@ def test_the_linear_stable_order_is_numpys_stable_argsort():
         rows = rng.integers(0, n_rows, size=200_000)
         np.testing.assert_array_equal(_stable_order(rows, n_rows),
                                       np.argsort(rows, kind="stable"))
+
+
+def test_the_slots_are_those_of_the_table_with_the_most_rows():
+    # a cylinder with 24-gon caps: the first level's rows around the caps have 30+ entries,
+    # the finest level's rows 9 at most
+    n, rings = 24, 6
+    angles = 2 * np.pi * np.arange(n) / n
+    p = np.array([[np.cos(a), np.sin(a), z] for z in range(rings + 1) for a in angles])
+    faces = [[j * n + i, j * n + (i + 1) % n, (j + 1) * n + (i + 1) % n, (j + 1) * n + i]
+             for j in range(rings) for i in range(n)]
+    faces += [list(reversed(range(n))), [rings * n + i for i in range(n)]]
+    from meshes import flat
+    program = check((p, *flat(faces)), levels=3)
+    assert program.width <= 9
+    assert program.positions[0].combines
