@@ -27,8 +27,10 @@ For every case (scheme, mesh, levels) it times, interleaved and repeated
 
 It also prints the engine's time per phase (``topology`` = clean-up, the input's
 connectivity and every level's split; ``stencils`` = the scheme's masks as tables;
-``positions``; ``normals`` = base and subdivided normals;
-``blend``) and the Blender side's (``read``; ``build_output`` = UV maps and
+``limit_stencils`` = the limit masks of the finest level, one more table (built
+with the plan, as ``use_limit_surface`` is on by default); ``positions``;
+``normals`` = base and subdivided normals; ``limit`` = positions and normals
+through the limit table (0 for Butterfly, which interpolates); ``blend``) and the Blender side's (``read``; ``build_output`` = UV maps and
 arrays in Blender's dtypes; ``write`` = the mesh, Blender's surface normals,
 the final blend and the custom normals), and the peak memory numpy allocated
 during a run (tracemalloc, in a separate run) next to the size of the output
@@ -274,8 +276,8 @@ def print_table(rows):
               f"{r['peak'] / 2**20:.0f} / {r['out_bytes'] / 2**20:.0f} "
               f"({r['peak'] / r['out_bytes']:.1f}x) |")
     print("\nTime per phase (s), one run:")
-    names = ["read", "topology", "stencils", "positions", "normals", "blend", "build_output",
-             "write"]
+    names = ["read", "topology", "stencils", "limit_stencils", "positions", "normals", "limit",
+             "blend", "build_output", "write"]
     print("| scheme | faces out | " + " | ".join(names) + " |")
     print("|---|---|" + "---|" * len(names))
     for r in rows:

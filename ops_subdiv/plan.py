@@ -51,7 +51,8 @@ class Plan:
     timings : dict, optional
         Filled with seconds per phase: ``'topology'`` (clean-up, the input's
         connectivity and every level's split) and ``'stencils'`` (the
-        scheme's masks as tables, the limit's too).
+        scheme's masks as tables) and, with ``use_limit_surface``,
+        ``'limit_stencils'`` (the limit masks of the finest level).
 
     Attributes
     ----------
@@ -113,7 +114,7 @@ class Plan:
                 self.sharp = CutMesh(self, cut, settings, clock)
         self._limits = {}
         if settings.use_limit_surface and self.has_limit:
-            with clock("stencils"):  # one more table at the finest level (and the cut mesh's)
+            with clock("limit_stencils"):  # one more table at the finest level (and the cut mesh's)
                 self.limit_stencils(), self.normal_limit_stencil()
 
     def normal_space(self, depth):
