@@ -76,8 +76,6 @@ class MeshJob:
     signature: tuple = ()  # (topology, data) of the output, see write_job
     keep: str | None = None  # what the write keeps of the mesh (reusable)
     unchanged: bool = False  # the mesh holds this very output: nothing to write
-    carried: str = ""  # signature of what decides the data written (compute_job)
-    verified: bool = False  # the mesh's data was checked against the stored digest
 
     @property
     def source(self):
@@ -215,8 +213,7 @@ def check_job(job, settings, limit):
     if holders:
         raise Cancel(messages.cage_as_data_message(
             [obj.name for obj in job.objects], job.mesh.name, holders[0].name))
-    # positions, faces and normals here; the rest before a write that rewrites it
-    if job.cage is not None and (message := cage.edited_message(job.objects[0], full=False)):
+    if job.cage is not None and (message := cage.edited_message(job.objects[0])) is not None:
         raise Cancel(message)
     source = job.source
     check_names(job.objects[0], source)
@@ -395,13 +392,9 @@ def compute_job(job, settings, props, reports):
     job.faces_out = result.n_faces
     job.blend_weights = result.blend_weights
     job.result = result
-    # what decides the data written (not the positions): the plan, the settings but
-    # the blend ones, and the cage's UV maps, attributes, shape keys and vertex groups
-    job.carried = content_digest((
-        repr(job.cache_key[0]), job.cache_key[1][2], props.uv_smooth,
-        mesh_input.material_index, mesh_input.uv_maps, mesh_input.attributes,
-        mesh_input.shape_keys, mesh_input.vertex_groups))
-    job.signature = (repr(job.cache_key[0]), content_digest((job.cache_key[1], job.carried)))
+    job.signature = (repr(job.cache_key[0]), content_digest((
+        job.cache_key[1], props.uv_smooth, mesh_input.material_index, mesh_input.uv_maps,
+        mesh_input.attributes, mesh_input.shape_keys, mesh_input.vertex_groups)))
 
 
 def note_context(job, settings, reports, props=None):
@@ -497,38 +490,25 @@ def settings_signature(props):
 def written_digest(job, owner, keep, props):
     """The ``result_digest`` of a mesh just written (:func:`cage.compose_digest`).
 
-    Hashing a large mesh takes time, so what is known is not read back: a
-    reblend (``keep == 'DATA'``) wrote only the normals and blend weights, and a
-    write of the same carried data (``job.carried``) over data that was checked
-    against the stored digest wrote that data again; the positions and faces are
-    hashed from the arrays just written.
+    A reblend (``keep == 'DATA'``) wrote only the normals and blend weights: the
+    rest is what the stored digest was checked against, and is kept from it.
     """
-    stored = cage.split_digest(owner.subdivision_shading.result_digest)
-    mesh = job.mesh
-    if stored is not None and keep == 'DATA':
-        geometry = stored["geometry"]
+    parts = cage.split_digest(owner.subdivision_shading.result_digest) if keep == 'DATA' else None
+    if parts is not None:
+        data, weights = parts[0], parts[2]
     else:
-        geometry = content_digest((
-            cage.mesh_digest(job.output.positions, job.output.corner_verts), len(mesh.vertices),
-            len(mesh.edges), len(mesh.polygons), len(mesh.loops)))
-    if stored is not None and (keep == 'DATA' or (job.verified
-                                                  and stored["carried"] == job.carried)):
-        data, weights = stored["data"], stored["weights"]
-    else:
-        data = cage.data_digest(owner, mesh)
-        weights = cage.weights_digest(attributes.read_all_vertex_group_weights(owner, mesh))
-    return cage.compose_digest(geometry=geometry, data=data, ours=cage.ours_digest(mesh),
-                               weights=weights, settings=settings_signature(props),
-                               carried=job.carried)
+        data = cage.data_digest(owner, job.mesh)
+        weights = cage.weights_digest(attributes.read_all_vertex_group_weights(owner, job.mesh))
+    return cage.compose_digest(data, cage.ours_digest(job.mesh), weights,
+                               settings_signature(props))
 
 
 def plan_writes(jobs, props, keep_cage):
     """Before anything is written: what each write keeps, which meshes already hold
     their output (a run with unchanged settings on an unchanged cage writes
-    nothing, so a depsgraph handler that runs the operator settles), and for a
-    write that rewrites the data (all but a reblend) the check of everything the
-    mesh carries, vertex-group weights included (read in bulk only here: that
-    makes temporary data).
+    nothing, so a depsgraph handler that runs the operator settles), and a last
+    check of the vertex-group weights of the meshes that will be written (they
+    are read in bulk only here: reading them makes temporary data).
 
     Raises
     ------
@@ -541,13 +521,11 @@ def plan_writes(jobs, props, keep_cage):
         static = job.cage is not None and job.cage != job.mesh
         parts = cage.split_digest(owner.subdivision_shading.result_digest)
         job.unchanged = (keep_cage and static and job.keep == 'DATA' and parts is not None
-                         and parts["settings"] == signature)
-        if static and not job.unchanged and job.keep != 'DATA':
-            message = cage.edited_message(owner, full=True,
-                                          read_weights=attributes.read_all_vertex_group_weights)
+                         and parts[3] == signature)
+        if static and not job.unchanged:
+            message = cage.weights_edited_message(owner, attributes.read_all_vertex_group_weights)
             if message is not None:
                 raise Cancel(message)
-            job.verified = True
 
 
 #: Settings of the object kept with a backup (a failed write puts them back).
