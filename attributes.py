@@ -385,6 +385,9 @@ def write_vertex_groups(obj, groups):
     if groups is None:
         return
     mesh = obj.data
+    # a mesh that kept its faces (a re-run on a deformed cage) still has the groups:
+    # rewritten from the cage, not added again as "Weights.001", ".002" ...
+    obj.vertex_groups.clear()
     for name, weights in zip(groups.names, groups.weights):
         # written under a name of its own, then renamed: an attribute that has the
         # group's name is never touched (the run refuses such names before writing)

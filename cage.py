@@ -87,6 +87,7 @@ _STATE_PREFIXES = (".vs.", ".es.")  # per-UV-map selection (Blender 4.2 - 4.x)
 #: the add-on's own and not hashed at all (the Show buttons rewrite them).
 _OURS = (CUSTOM_NORMAL, BLEND_WEIGHTS_ATTRIBUTE)
 _UNHASHED = frozenset(VISUALIZE_ATTRIBUTES)
+_GEOMETRY = frozenset({POSITION, CORNER_VERT})  # geometry_digest
 
 
 def _attribute_values(attribute, count):
@@ -119,21 +120,25 @@ def _hashed_attributes(mesh, names):
     return out
 
 
-def data_digest(obj, mesh):
-    """Hash of everything a run writes into the mesh except what :func:`ours_digest`
-    covers: positions, faces, every attribute (UV maps, colours, material indices,
-    sharp edges, seams, creases ...), shape keys (positions and settings, not their
-    animated values), vertex-group names and the material slots.
+def geometry_digest(mesh):
+    """Hash of the positions and faces (with the element counts): checked before
+    every run, as cheap as it gets (two bulk reads)."""
+    return content_digest((read_digest(mesh), len(mesh.vertices), len(mesh.edges),
+                           len(mesh.polygons), len(mesh.loops)))
 
-    Vertex-group weights have no bulk read without making data; they are hashed
-    apart (:func:`weights_digest`).
+
+def data_digest(obj, mesh):
+    """Hash of the rest of what a run writes into the mesh, apart from what
+    :func:`ours_digest` covers: every attribute (UV maps, colours, material
+    indices, sharp edges, seams, creases ...), shape keys (positions and
+    settings, not their animated values), vertex-group names and the material
+    slots.  Vertex-group weights have no bulk read without making data; they are
+    hashed apart (:func:`weights_digest`).
     """
     names = [attribute.name for attribute in mesh.attributes
              if attribute.name not in _STATE_ATTRIBUTES and attribute.name not in _OURS
-             and attribute.name not in _UNHASHED
+             and attribute.name not in _UNHASHED and attribute.name not in _GEOMETRY
              and not attribute.name.startswith(_STATE_PREFIXES)]
-    offsets = np.empty(len(mesh.polygons), dtype=np.int32)
-    mesh.polygons.foreach_get("loop_start", offsets)
     keys = []
     if mesh.shape_keys is not None:
         key = mesh.shape_keys
@@ -146,8 +151,7 @@ def data_digest(obj, mesh):
         keys.append(key.use_relative)
     groups = [group.name for group in obj.vertex_groups] if obj is not None else []
     materials = [material.name if material is not None else "" for material in mesh.materials]
-    return content_digest((len(mesh.vertices), len(mesh.edges), offsets,
-                           _hashed_attributes(mesh, names), keys, groups, materials))
+    return content_digest((_hashed_attributes(mesh, names), keys, groups, materials))
 
 
 def ours_digest(mesh):
@@ -165,41 +169,56 @@ def weights_digest(weights):
     return digest(values)
 
 
-def compose_digest(data, ours, weights, settings):
-    """The ``result_digest`` stored on an object: its parts, joined."""
-    return "|".join((DIGEST_VERSION, data, ours, weights, settings))
+#: The parts of a stored result digest, in order (after the version tag):
+#: ``carried`` is the signature of the input data the run carried (UV maps,
+#: attributes, shape keys, vertex groups of the cage), ``settings`` that of
+#: every setting of the run.
+DIGEST_PARTS = ("geometry", "data", "ours", "weights", "settings", "carried")
+
+
+def compose_digest(**parts):
+    """The ``result_digest`` stored on an object: its :data:`DIGEST_PARTS`, joined."""
+    return "|".join((DIGEST_VERSION, *(parts[name] for name in DIGEST_PARTS)))
 
 
 def split_digest(stored):
-    """``(data, ours, weights, settings)`` of a stored digest, or None for an older one."""
+    """``{part: hash}`` of a stored digest (:data:`DIGEST_PARTS`), or None for an
+    older one (:func:`mesh_digest` alone) or none."""
     parts = stored.split("|")
-    if len(parts) != 5 or parts[0] != DIGEST_VERSION:
+    if len(parts) != len(DIGEST_PARTS) + 1 or parts[0] != DIGEST_VERSION:
         return None
-    return tuple(parts[1:])
+    return dict(zip(DIGEST_PARTS, parts[1:]))
 
 
-def edited(obj, read_weights=None):
+def edited(obj, full=False, read_weights=None, geometry=True):
     """Whether the object's mesh differs from what the last run wrote.
 
     Parameters
     ----------
     obj : bpy.types.Object
         With a stored ``result_digest``.
+    full : bool
+        Compare the data (:func:`data_digest`) too, not only the positions, faces
+        and normals: what a write that rewrites the data would lose.
     read_weights : callable, optional
-        ``(obj, mesh) -> (G, V) array or None``: the vertex-group weights, which
-        are compared only when given (reading them makes temporary data, which a
-        panel's draw may not).
+        ``(obj, mesh) -> (G, V) array or None``: the vertex-group weights, compared
+        only when given (reading them makes temporary data, which a panel's draw
+        may not).
+    geometry : bool
+        Compare the positions, faces and normals (False: they were just checked).
     """
     stored = obj.subdivision_shading.result_digest
     mesh = obj.data
     parts = split_digest(stored)
     if parts is None:  # a file saved by an older version: positions and faces
         return read_digest(mesh) != stored
-    data, ours, weights, _settings = parts
-    if data_digest(obj, mesh) != data or ours_digest(mesh) != ours:
+    if geometry and (geometry_digest(mesh) != parts["geometry"]
+                     or ours_digest(mesh) != parts["ours"]):
         return True
-    if read_weights is not None and weights != "-":
-        return weights_digest(read_weights(obj, mesh)) != weights
+    if full and data_digest(obj, mesh) != parts["data"]:
+        return True
+    if read_weights is not None and parts["weights"] != "-":
+        return weights_digest(read_weights(obj, mesh)) != parts["weights"]
     return False
 
 
@@ -220,19 +239,20 @@ def source_mesh(obj):
     return cage if cage is not None else obj.data
 
 
-def edited_message(obj, read_weights=None):
+def edited_message(obj, full=True, read_weights=None, geometry=True):
     """ERROR text, or None: the object's mesh is not what the last run wrote.
 
     Either the object was given another mesh (a run would overwrite it), or
     the subdivided mesh was edited since the last run: its positions, faces,
-    attributes, UV maps, shape keys, vertex groups (weights only with
-    ``read_weights``, see :func:`edited`) or materials.
+    normals and (``full``) attributes, UV maps, shape keys, vertex groups
+    (weights only with ``read_weights``) or materials (see :func:`edited`).
 
     Parameters
     ----------
     obj : bpy.types.Object
         A mesh object with a cage.
-    read_weights : callable, optional
+    full, read_weights, geometry
+        See :func:`edited`.
     """
     props = obj.subdivision_shading
     if props.cage is None or not props.result_digest:
@@ -243,27 +263,12 @@ def edited_message(obj, read_weights=None):
                 f"would overwrite it. Use Keep Result to make '{obj.data.name}' the "
                 f"original (the cage is deleted), or Restore Cage to go back to the "
                 f"original ('{obj.data.name}' is kept)")
-    if not edited(obj, read_weights):
+    if not edited(obj, full, read_weights, geometry):
         return None
     return (f"'{obj.name}' was edited after Subdivision Shading; a new run starts from "
             f"its cage '{props.cage.name}' and would lose those edits. Use Restore "
             f"Cage to go back to the original, or Keep Result to make the edited mesh "
             f"the new original")
-
-
-def weights_edited_message(obj, read_weights):
-    """ERROR text, or None: the vertex-group weights of the object's mesh differ from
-    what the last run wrote (the rest is checked by :func:`edited_message`)."""
-    props = obj.subdivision_shading
-    parts = split_digest(props.result_digest) if props.cage is not None else None
-    if parts is None or parts[2] == "-" or not is_ours(obj):
-        return None
-    if weights_digest(read_weights(obj, obj.data)) == parts[2]:
-        return None
-    return (f"'{obj.name}' was edited after Subdivision Shading (its vertex-group weights); a "
-            f"new run starts from its cage '{props.cage.name}' and would lose those edits. "
-            f"Use Restore Cage to go back to the original, or Keep Result to make the edited "
-            f"mesh the new original")
 
 
 def cage_users(mesh):

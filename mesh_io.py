@@ -601,10 +601,22 @@ def _write_topology(mesh, output):
 
 
 def _write_uv_maps(mesh, uv_maps):
-    """Recreate UV maps by name with their values and active flags."""
+    """Write the UV maps by name with their values and active flags.
+
+    A mesh that kept its faces (a re-run on a deformed cage) still has its UV
+    maps: each is written in place (a new one would be named ``UVMap.001``, one
+    more on every re-run); maps the output does not have are removed.
+    """
+    wanted = {uv.name for uv in uv_maps}
+    for layer in [layer for layer in mesh.uv_layers if layer.name not in wanted]:
+        mesh.uv_layers.remove(layer)
     layers = []
     for uv in uv_maps:
-        layer = mesh.uv_layers.new(name=uv.name, do_init=False)
+        layer = mesh.uv_layers.get(uv.name)
+        if layer is None or len(layer.data) != len(uv.values):
+            if layer is not None:
+                mesh.uv_layers.remove(layer)
+            layer = mesh.uv_layers.new(name=uv.name, do_init=False)
         _set(mesh.attributes[layer.name].data, "vector", uv.values, np.float32)
         layers.append(layer.name)
     for uv, name in zip(uv_maps, layers):

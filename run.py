@@ -23,9 +23,9 @@ import bpy
 
 import numpy as np
 
-from . import attributes, cage, compat, deform, mesh_io, messages, preferences, visualize
+from . import attributes, cage, compat, mesh_io, messages, preferences, visualize
 from .cache import ResultCache, content_digest, result_key, topology_key
-from .names import DEFORM_SETTING_NAMES, RESERVED_NAMES, SETTING_NAMES
+from .names import RESERVED_NAMES, SETTING_NAMES
 from .ops_subdiv import SCHEMES, Settings, SubdivisionError, subdivide
 from .ops_subdiv.stencils import release_scratch
 
@@ -76,6 +76,8 @@ class MeshJob:
     signature: tuple = ()  # (topology, data) of the output, see write_job
     keep: str | None = None  # what the write keeps of the mesh (reusable)
     unchanged: bool = False  # the mesh holds this very output: nothing to write
+    carried: str = ""  # signature of what decides the data written (compute_job)
+    verified: bool = False  # the mesh's data was checked against the stored digest
 
     @property
     def source(self):
@@ -113,7 +115,7 @@ def copy_settings(src, dst):
     src, dst : properties.SettingsMixin
         Operator or property group.
     """
-    for name in SETTING_NAMES + DEFORM_SETTING_NAMES:
+    for name in SETTING_NAMES:
         value = getattr(src, name)
         if getattr(dst, name) != value:  # a set tags the object, even to the same value
             setattr(dst, name, value)
@@ -213,7 +215,8 @@ def check_job(job, settings, limit):
     if holders:
         raise Cancel(messages.cage_as_data_message(
             [obj.name for obj in job.objects], job.mesh.name, holders[0].name))
-    if job.cage is not None and (message := cage.edited_message(job.objects[0])) is not None:
+    # positions, faces and normals here; the rest before a write that rewrites it
+    if job.cage is not None and (message := cage.edited_message(job.objects[0], full=False)):
         raise Cancel(message)
     source = job.source
     check_names(job.objects[0], source)
@@ -392,21 +395,20 @@ def compute_job(job, settings, props, reports):
     job.faces_out = result.n_faces
     job.blend_weights = result.blend_weights
     job.result = result
-    job.signature = (repr(job.cache_key[0]), content_digest((
-        job.cache_key[1], props.uv_smooth, mesh_input.material_index, mesh_input.uv_maps,
-        mesh_input.attributes, mesh_input.shape_keys, mesh_input.vertex_groups)))
+    # what decides the data written (not the positions): the plan, the settings but
+    # the blend ones, and the cage's UV maps, attributes, shape keys and vertex groups
+    job.carried = content_digest((
+        repr(job.cache_key[0]), job.cache_key[1][2], props.uv_smooth,
+        mesh_input.material_index, mesh_input.uv_maps, mesh_input.attributes,
+        mesh_input.shape_keys, mesh_input.vertex_groups))
+    job.signature = (repr(job.cache_key[0]), content_digest((job.cache_key[1], job.carried)))
 
 
-def note_context(job, settings, reports, props=None):
+def note_context(job, settings, reports):
     """INFO reports on what the run does to an object's other data."""
-    if props is not None and deform.follows(props, job.objects, job.source,
-                                            getattr(props, "keep_cage", True)):
-        reports.extend(deform.notes(job.objects[0], settings))
-    else:
-        for obj in job.objects:
-            if len(obj.modifiers):
-                reports.append(('INFO', messages.modifiers_message(obj.name,
-                                                                   len(obj.modifiers))))
+    for obj in job.objects:
+        if len(obj.modifiers):
+            reports.append(('INFO', messages.modifiers_message(obj.name, len(obj.modifiers))))
     if job.source.has_custom_normals and settings.normal_weighting != 'CUSTOM':
         reports.append(('INFO', messages.custom_normals_replaced_message(job.objects[0].name)))
 
@@ -444,7 +446,7 @@ def compute_all(objects, props, reports, limit=preferences.DEFAULT_MAX_FACES, pr
         progress.begin(2 * len(jobs))
     for step, job in enumerate(jobs, start=1):
         compute_job(job, settings, props, reports)
-        note_context(job, settings, reports, props)
+        note_context(job, settings, reports)
         if progress is not None:
             progress.update(step)
     return jobs
@@ -490,25 +492,38 @@ def settings_signature(props):
 def written_digest(job, owner, keep, props):
     """The ``result_digest`` of a mesh just written (:func:`cage.compose_digest`).
 
-    A reblend (``keep == 'DATA'``) wrote only the normals and blend weights: the
-    rest is what the stored digest was checked against, and is kept from it.
+    Hashing a large mesh takes time, so what is known is not read back: a
+    reblend (``keep == 'DATA'``) wrote only the normals and blend weights, and a
+    write of the same carried data (``job.carried``) over data that was checked
+    against the stored digest wrote that data again; the positions and faces are
+    hashed from the arrays just written.
     """
-    parts = cage.split_digest(owner.subdivision_shading.result_digest) if keep == 'DATA' else None
-    if parts is not None:
-        data, weights = parts[0], parts[2]
+    stored = cage.split_digest(owner.subdivision_shading.result_digest)
+    mesh = job.mesh
+    if stored is not None and keep == 'DATA':
+        geometry = stored["geometry"]
     else:
-        data = cage.data_digest(owner, job.mesh)
-        weights = cage.weights_digest(attributes.read_all_vertex_group_weights(owner, job.mesh))
-    return cage.compose_digest(data, cage.ours_digest(job.mesh), weights,
-                               settings_signature(props))
+        geometry = content_digest((
+            cage.mesh_digest(job.output.positions, job.output.corner_verts), len(mesh.vertices),
+            len(mesh.edges), len(mesh.polygons), len(mesh.loops)))
+    if stored is not None and (keep == 'DATA' or (job.verified
+                                                  and stored["carried"] == job.carried)):
+        data, weights = stored["data"], stored["weights"]
+    else:
+        data = cage.data_digest(owner, mesh)
+        weights = cage.weights_digest(attributes.read_all_vertex_group_weights(owner, mesh))
+    return cage.compose_digest(geometry=geometry, data=data, ours=cage.ours_digest(mesh),
+                               weights=weights, settings=settings_signature(props),
+                               carried=job.carried)
 
 
 def plan_writes(jobs, props, keep_cage):
     """Before anything is written: what each write keeps, which meshes already hold
     their output (a run with unchanged settings on an unchanged cage writes
-    nothing, so a depsgraph handler that runs the operator settles), and a last
-    check of the vertex-group weights of the meshes that will be written (they
-    are read in bulk only here: reading them makes temporary data).
+    nothing, so a depsgraph handler that runs the operator settles), and for a
+    write that rewrites the data (all but a reblend) the check of everything the
+    mesh carries, vertex-group weights included (read in bulk only here: that
+    makes temporary data).
 
     Raises
     ------
@@ -521,11 +536,13 @@ def plan_writes(jobs, props, keep_cage):
         static = job.cage is not None and job.cage != job.mesh
         parts = cage.split_digest(owner.subdivision_shading.result_digest)
         job.unchanged = (keep_cage and static and job.keep == 'DATA' and parts is not None
-                         and parts[3] == signature)
-        if static and not job.unchanged:
-            message = cage.weights_edited_message(owner, attributes.read_all_vertex_group_weights)
+                         and parts["settings"] == signature)
+        if static and not job.unchanged and job.keep != 'DATA':
+            message = cage.edited_message(owner, full=True, geometry=False,  # checked before
+                                          read_weights=attributes.read_all_vertex_group_weights)
             if message is not None:
                 raise Cancel(message)
+            job.verified = True
 
 
 #: Settings of the object kept with a backup (a failed write puts them back).
@@ -615,13 +632,6 @@ def write_job(job, props, keep_cage=True):
         RESULTS.store(*job.cache_key, job.result)
         return job.result.normals
 
-    if deform.follows(props, job.objects, job.source, keep_cage):
-        return write_deforming(job, props, final_normals)
-    if job.cage is not None and job.cage == job.mesh:  # leaving the deforming result
-        deform.release_all(job.mesh)
-        for obj in cage.sharing_objects(job.mesh, (job.cage,)):
-            cage.forget(obj.subdivision_shading)
-        job.cage = None
     if job.unchanged:  # the mesh holds this very output: nothing is written (or tagged)
         return None
     owner = job.objects[0]
@@ -640,33 +650,6 @@ def write_job(job, props, keep_cage=True):
                           written_digest(job, owner, keep, props), job.signature)
         elif job.cage is not None:  # every user of the mesh, as when it was made
             cage.release(job.cage, cage.sharing_objects(job.mesh, (job.cage,)))
-
-
-def write_deforming(job, props, final_normals):
-    """Write one computed mesh as a deforming result (deform.py).
-
-    The objects keep the cage as their own mesh (a static result from an
-    earlier run gives way to its cage first); the rest pose's result and the
-    tables go to helper data that a Geometry Nodes modifier reads after the
-    objects' deformers.  The cage is remembered as the object's own mesh.
-
-    Returns
-    -------
-    list of bpy.types.Object
-        The objects that got the deforming result.
-    """
-    if job.cage is not None and job.cage != job.mesh:
-        job.mesh = cage.restore(job.objects[0])
-    job.cage = job.mesh
-    objects = cage.sharing_objects(job.mesh, (None, job.mesh))
-    result_mesh = deform.write(job.mesh, objects, job.output, job.result, final_normals)
-    visualize.write_after_run(result_mesh, props.visualize, job.blend_weights)
-    with suspend_live():
-        for obj in objects:
-            if obj.subdivision_shading != props:
-                copy_settings(props, obj.subdivision_shading)
-        cage.remember(objects, job.mesh, "")
-    return objects
 
 
 class Progress:
@@ -746,13 +729,10 @@ def _apply(context, objects, props, keep_cage, reports, record):
             return False, messages.ordered_reports(reports)
         try:
             plan_writes(jobs, props, keep_cage)
-            deforming = write_all(jobs, props, keep_cage, progress)
+            write_all(jobs, props, keep_cage, progress)
         except Cancel as error:
             reports.append(('ERROR', str(error)))
             return False, messages.ordered_reports(reports)
-    for obj in deforming:  # the evaluated result tells whether the deformed cage fits
-        if (message := deform.problem(obj, context.evaluated_depsgraph_get())) is not None:
-            reports.append(('WARNING', message))
     record.n_objects = sum(len(job.objects) for job in jobs)
     record.faces_in = sum(job.faces_in for job in jobs)
     record.faces_out = sum(job.faces_out for job in jobs)

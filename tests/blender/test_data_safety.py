@@ -119,6 +119,36 @@ def test_an_edit_of_the_result_stops_live(addon, edit):
     assert_untouched(obj.data, before)
 
 
+def test_an_edit_after_a_rerun_on_a_deformed_cage_is_refused(addon):
+    obj = cube_with_data()
+    run(levels=1)
+    obj.subdivision_shading.cage.vertices[0].co.x += 0.2
+    run(levels=1)  # positions only: the data's digest is kept from the checked one
+    run(levels=1, blend_factor=0.5)
+    edit_colours(obj)
+    assert EDITED in run_expect_error(levels=2)
+
+
+def test_reruns_on_a_deformed_cage_keep_one_uv_map(addon):
+    obj = add_cube()
+    run(levels=1)
+    for _ in range(3):
+        obj.subdivision_shading.cage.vertices[0].co.x += 0.1
+        run(levels=1)
+    assert [layer.name for layer in obj.data.uv_layers] == ["UVMap"]  # was UVMap.001, ...
+
+
+def test_reruns_on_a_deformed_cage_keep_each_vertex_group_once(addon):
+    obj = add_cube()
+    obj.vertex_groups.new(name="Weights").add([0, 1, 2], 1.0, 'REPLACE')
+    obj.vertex_groups.new(name="More").add([3], 0.5, 'REPLACE')
+    run(levels=1)
+    for _ in range(2):
+        obj.subdivision_shading.cage.vertices[0].co.x += 0.1
+        run(levels=1)
+    assert [group.name for group in obj.vertex_groups] == ["Weights", "More"]  # was .001 ...
+
+
 def test_the_edited_uv_survives_the_refused_run(addon):
     obj = cube_with_data()
     run(levels=1)
