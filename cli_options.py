@@ -255,9 +255,16 @@ examples:
   (a negative number with an exponent needs '=': --blend-factor=-1e-1)
 
 inputs:
-  .obj .ply .stl .gltf .glb .fbx (read with Blender's importers) and .blend;
-  glob patterns are expanded ('meshes/*.obj'). Without inputs the open file
+  .obj .ply .stl .gltf .glb .fbx (read with Blender's importers) and .blend
+  (opened without running its scripts); a name that exists is taken as it is,
+  else glob patterns are expanded ('meshes/*.obj', '**' recursive; only mesh
+  and .blend files count). Without inputs the open file
   (blender -b scene.blend -c ...) is processed.
+
+outputs:
+  written to a temporary file next to the target, checked, then renamed over
+  it: a failed write keeps the old file. An input is never its own output
+  (--save writes a .blend back in place).
 
 exit codes:
   0 everything written, 1 an input failed (the others are still written),
