@@ -9,6 +9,8 @@
 #   BLENDER=engine bash tools/test.sh             only tests/engine, with numpy alone
 #   bash tools/test.sh tests/blender/test_cli.py  some test files only
 #
+# Some tests compare with OpenSubdiv through a small C++ oracle (tests/oracle), whose
+# compiler and library tools/setup_oracle.sh installs first (apt, as root).
 # tests/engine needs numpy, pytest and hypothesis only: .venv-engine has no bpy
 # installed, so an import of bpy on that path fails the run.  tests/blender runs
 # through the bpy module.  Each tier runs in its own pytest process.  Extra
@@ -29,6 +31,12 @@ if [ "${#engine_paths[@]}" -eq 0 ] && [ "${#blender_paths[@]}" -eq 0 ]; then
     engine_paths=(tests/engine) blender_paths=(tests/blender)
 fi
 status=0
+# the OpenSubdiv oracle of some tests (tests/oracle: Debian's libosd-dev and g++; never the
+# product): installed once, like the virtual environments
+if ! bash tools/setup_oracle.sh >&2; then
+    echo "=== tools/setup_oracle.sh failed: the oracle tests will fail ===" >&2
+    status=1
+fi
 run_tier() {  # run_tier VERSION TITLE PYTEST-ARGS...
     local version=$1 title=$2; shift 2
     local py
