@@ -23,9 +23,9 @@ import bpy
 
 import numpy as np
 
-from . import attributes, cage, compat, mesh_io, messages, preferences, visualize
+from . import attributes, cage, compat, deform, mesh_io, messages, preferences, visualize
 from .cache import ResultCache, content_digest, result_key, topology_key
-from .names import RESERVED_NAMES, SETTING_NAMES
+from .names import DEFORM_SETTING_NAMES, RESERVED_NAMES, SETTING_NAMES
 from .ops_subdiv import SCHEMES, Settings, SubdivisionError, subdivide
 from .ops_subdiv.stencils import release_scratch
 
@@ -115,7 +115,7 @@ def copy_settings(src, dst):
     src, dst : properties.SettingsMixin
         Operator or property group.
     """
-    for name in SETTING_NAMES:
+    for name in SETTING_NAMES + DEFORM_SETTING_NAMES:
         value = getattr(src, name)
         if getattr(dst, name) != value:  # a set tags the object, even to the same value
             setattr(dst, name, value)
@@ -404,11 +404,16 @@ def compute_job(job, settings, props, reports):
     job.signature = (repr(job.cache_key[0]), content_digest((job.cache_key[1], job.carried)))
 
 
-def note_context(job, settings, reports):
+def note_context(job, settings, reports, props=None):
     """INFO reports on what the run does to an object's other data."""
-    for obj in job.objects:
-        if len(obj.modifiers):
-            reports.append(('INFO', messages.modifiers_message(obj.name, len(obj.modifiers))))
+    if props is not None and deform.follows(props, job.objects, job.source,
+                                            getattr(props, "keep_cage", True)):
+        reports.extend(deform.notes(job.objects[0], settings))
+    else:
+        for obj in job.objects:
+            if len(obj.modifiers):
+                reports.append(('INFO', messages.modifiers_message(obj.name,
+                                                                   len(obj.modifiers))))
     if job.source.has_custom_normals and settings.normal_weighting != 'CUSTOM':
         reports.append(('INFO', messages.custom_normals_replaced_message(job.objects[0].name)))
 
@@ -446,7 +451,7 @@ def compute_all(objects, props, reports, limit=preferences.DEFAULT_MAX_FACES, pr
         progress.begin(2 * len(jobs))
     for step, job in enumerate(jobs, start=1):
         compute_job(job, settings, props, reports)
-        note_context(job, settings, reports)
+        note_context(job, settings, reports, props)
         if progress is not None:
             progress.update(step)
     return jobs
@@ -632,6 +637,13 @@ def write_job(job, props, keep_cage=True):
         RESULTS.store(*job.cache_key, job.result)
         return job.result.normals
 
+    if deform.follows(props, job.objects, job.source, keep_cage):
+        return write_deforming(job, props, final_normals)
+    if job.cage is not None and job.cage == job.mesh:  # leaving the deforming result
+        deform.release_all(job.mesh)
+        for obj in cage.sharing_objects(job.mesh, (job.cage,)):
+            cage.forget(obj.subdivision_shading)
+        job.cage = None
     if job.unchanged:  # the mesh holds this very output: nothing is written (or tagged)
         return None
     owner = job.objects[0]
@@ -650,6 +662,33 @@ def write_job(job, props, keep_cage=True):
                           written_digest(job, owner, keep, props), job.signature)
         elif job.cage is not None:  # every user of the mesh, as when it was made
             cage.release(job.cage, cage.sharing_objects(job.mesh, (job.cage,)))
+
+
+def write_deforming(job, props, final_normals):
+    """Write one computed mesh as a deforming result (deform.py).
+
+    The objects keep the cage as their own mesh (a static result from an
+    earlier run gives way to its cage first); the rest pose's result and the
+    tables go to helper data that a Geometry Nodes modifier reads after the
+    objects' deformers.  The cage is remembered as the object's own mesh.
+
+    Returns
+    -------
+    list of bpy.types.Object
+        The objects that got the deforming result.
+    """
+    if job.cage is not None and job.cage != job.mesh:
+        job.mesh = cage.restore(job.objects[0])
+    job.cage = job.mesh
+    objects = cage.sharing_objects(job.mesh, (None, job.mesh))
+    result_mesh = deform.write(job.mesh, objects, job.output, job.result, final_normals)
+    visualize.write_after_run(result_mesh, props.visualize, job.blend_weights)
+    with suspend_live():
+        for obj in objects:
+            if obj.subdivision_shading != props:
+                copy_settings(props, obj.subdivision_shading)
+        cage.remember(objects, job.mesh, "")
+    return objects
 
 
 class Progress:
@@ -729,10 +768,13 @@ def _apply(context, objects, props, keep_cage, reports, record):
             return False, messages.ordered_reports(reports)
         try:
             plan_writes(jobs, props, keep_cage)
-            write_all(jobs, props, keep_cage, progress)
+            deforming = write_all(jobs, props, keep_cage, progress)
         except Cancel as error:
             reports.append(('ERROR', str(error)))
             return False, messages.ordered_reports(reports)
+    for obj in deforming:  # the evaluated result tells whether the deformed cage fits
+        if (message := deform.problem(obj, context.evaluated_depsgraph_get())) is not None:
+            reports.append(('WARNING', message))
     record.n_objects = sum(len(job.objects) for job in jobs)
     record.faces_in = sum(job.faces_in for job in jobs)
     record.faces_out = sum(job.faces_out for job in jobs)
