@@ -35,6 +35,7 @@ def draw_subdivision(layout, props):
     """Geometry, the limit surface, boundary and UV rules, creases and sharp edges."""
     col = layout.column()
     col.prop(props, "geometry")
+    col.prop(props, "deform_mode", text="Deform")
     row = col.row()
     row.active = props.scheme != 'BUTTERFLY'  # Butterfly interpolates: already on its limit
     row.prop(props, "use_limit_surface", text="Limit Surface")
@@ -172,8 +173,9 @@ def panel_warnings(obj, props, limit):
     deformed = any(m.type in DEFORM_MODIFIERS for m in obj.modifiers) or (
         obj.parent is not None and obj.parent_type in {'ARMATURE', 'LATTICE'})
     keys = obj.data.shape_keys
-    if deformed or (keys is not None and len(keys.key_blocks) > 1):
-        text = ("Deformed: shading is the rest pose's" if bpy.app.version >= (4, 5, 0)
+    if props.deform_mode == 'STATIC' and (
+            deformed or (keys is not None and len(keys.key_blocks) > 1)):
+        text = ("Deformed: set Deform to Follow" if bpy.app.version >= (4, 5, 0)
                 else "Deformed: shading follows roughly")
         warnings.append((text, 'ARMATURE_DATA'))
     source = cage.source_mesh(obj)

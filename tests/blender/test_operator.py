@@ -739,7 +739,7 @@ def drawn(props):
 
 
 def test_panel_draws_every_setting(addon):
-    assert set(drawn(add_cube().subdivision_shading)) == set(SETTING_NAMES)
+    assert set(drawn(add_cube().subdivision_shading)) == set(SETTING_NAMES) | {"deform_mode"}
 
 
 def test_panel_greys_out_settings_that_do_not_apply(addon):

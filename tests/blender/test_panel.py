@@ -35,10 +35,10 @@ def test_every_sub_panel_is_closed_by_default(addon):
 
 
 def test_open_sub_panels_show_every_setting_and_the_show_buttons(addon):
-    from subdivision_shading.names import SETTING_NAMES
+    from subdivision_shading.names import DEFORM_SETTING_NAMES, SETTING_NAMES
     add_cube()
     layout = draw_panel()
-    assert set(SETTING_NAMES) | {"live"} == set(layout.record)
+    assert set(SETTING_NAMES) | set(DEFORM_SETTING_NAMES) | {"live"} == set(layout.record)
     assert layout.operators.count("view3d.subdivision_shading_show") == 3
 
 
@@ -135,3 +135,10 @@ def test_wrapping_keeps_every_word_in_order():
     text = "'Suzanne' was edited after Subdivision Shading; a new run starts from its cage"
     lines = wrapped(text, width=20)
     assert " ".join(lines) == text and max(map(len, lines)) <= 20
+
+
+def test_a_deformed_object_set_to_follow_gets_no_rest_pose_warning(addon):
+    obj = add_cube()
+    obj.modifiers.new("Armature", 'ARMATURE')
+    obj.subdivision_shading.deform_mode = 'FOLLOW'
+    assert not any(label.startswith("Deformed") for label in draw_panel().labels)
