@@ -421,6 +421,27 @@ def _normal_field(tree, weighting, domain):
     return tree.vector('NORMALIZE', tree.on_domain(normal, 'FACE'))
 
 
+def _shared_group(name):
+    """The shared node group ``name`` and whether it is current.
+
+    Returns
+    -------
+    group : bpy.types.GeometryNodeTree
+    current : bool
+        True when it was built by this version (:data:`GATHER_VERSION`); when
+        False it is new or emptied, tagged with this version, and must be built.
+    """
+    group = bpy.data.node_groups.get(name)
+    if group is not None and group.get(GATHER_TAG) == GATHER_VERSION:
+        return group, True
+    if group is None:
+        group = bpy.data.node_groups.new(name, 'GeometryNodeTree')
+    group.nodes.clear()
+    group.interface.clear()
+    group[GATHER_TAG] = GATHER_VERSION
+    return group, False
+
+
 def gather_group(width, domain='POINT'):
     """The node group that gathers ``sum_j w_j * x[c_j]`` for ``j < 1 ... width``.
 
@@ -430,15 +451,9 @@ def gather_group(width, domain='POINT'):
     of the context's rows.  Built once per width and domain and shared (its
     name starts with a dot, so the Add menu does not list it).
     """
-    name = f".Subdivision Shading Gather {width} {domain.lower()}"
-    group = bpy.data.node_groups.get(name)
-    if group is not None and group.get(GATHER_TAG) == GATHER_VERSION:
+    group, current = _shared_group(f".Subdivision Shading Gather {width} {domain.lower()}")
+    if current:
         return group
-    if group is None:
-        group = bpy.data.node_groups.new(name, 'GeometryNodeTree')
-    group.nodes.clear()
-    group.interface.clear()
-    group[GATHER_TAG] = GATHER_VERSION
     group.interface.new_socket("Geometry", in_out='INPUT', socket_type='NodeSocketGeometry')
     group.interface.new_socket("Value", in_out='INPUT', socket_type='NodeSocketVector')
     for j in range(width):
@@ -520,15 +535,9 @@ def step_group(kind):
     """The shared node group of one step (:data:`STEPS`) on the tables' rows."""
     if kind not in STEPS:
         raise ValueError(f"unknown step {kind!r}")
-    name = f".Subdivision Shading {kind.title()}"
-    group = bpy.data.node_groups.get(name)
-    if group is not None and group.get(GATHER_TAG) == GATHER_VERSION:
+    group, current = _shared_group(f".Subdivision Shading {kind.title()}")
+    if current:
         return group
-    if group is None:
-        group = bpy.data.node_groups.new(name, 'GeometryNodeTree')
-    group.nodes.clear()
-    group.interface.clear()
-    group[GATHER_TAG] = GATHER_VERSION
     new = group.interface.new_socket
     new("Geometry", in_out='INPUT', socket_type='NodeSocketGeometry')
     if kind == "store":
