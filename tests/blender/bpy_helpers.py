@@ -59,6 +59,58 @@ def face_offsets(mesh):
     return offsets
 
 
+def mesh_arrays(mesh):
+    """Positions (float64), corner verts (int64) and face offsets of a mesh, the
+    engine's layout (for comparing with Blender's own results)."""
+    return (positions(mesh).astype(np.float64), corner_verts(mesh).astype(np.int64),
+            face_offsets(mesh))
+
+
+def nearest_index(ours, theirs):
+    """For each row of ``ours``, the index of the nearest row of ``theirs`` (a KD-tree)."""
+    from mathutils.kdtree import KDTree
+
+    tree = KDTree(theirs.shape[0])
+    for i, co in enumerate(theirs):
+        tree.insert(co, i)
+    tree.balance()
+    return np.array([tree.find(co)[1] for co in ours])
+
+
+def worst_corner_uv_difference(result, result_uv, mesh, uv_name="UV"):
+    """Largest difference between the engine's corner UVs and a Blender mesh's.
+
+    Vertices are paired by position and faces by their centres, so Blender's own
+    vertex and face order may differ from the engine's.
+
+    Parameters
+    ----------
+    result : ops_subdiv.SubdivisionResult
+    result_uv : (C, 2) float
+        The result's UVs per corner.
+    mesh : bpy.types.Mesh
+        Blender's result, with the UV map ``uv_name``.
+    """
+    bp, bcv, bfo = mesh_arrays(mesh)
+    buv = np.empty(len(mesh.loops) * 2, np.float32)
+    mesh.attributes[uv_name].data.foreach_get("vector", buv)
+    buv = buv.reshape(-1, 2)
+    vmap = nearest_index(result.positions, bp)
+
+    def centre(pos, cv, fo):
+        return np.add.reduceat(pos[cv], fo[:-1], axis=0) / np.diff(fo)[:, None]
+
+    fmap = nearest_index(centre(result.positions, result.corner_verts, result.face_offsets),
+                         centre(bp, bcv, bfo))
+    worst = 0.0
+    for f in range(result.n_faces):
+        theirs = {int(bcv[k]): buv[k] for k in range(bfo[fmap[f]], bfo[fmap[f] + 1])}
+        for c in range(result.face_offsets[f], result.face_offsets[f + 1]):
+            worst = max(worst, np.abs(theirs[int(vmap[result.corner_verts[c]])]
+                                      - result_uv[c]).max())
+    return worst
+
+
 def corner_normals(mesh):
     values = np.empty(len(mesh.loops) * 3, dtype=np.float32)
     mesh.corner_normals.foreach_get("vector", values)

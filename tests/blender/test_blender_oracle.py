@@ -12,20 +12,11 @@ from mathutils.kdtree import KDTree
 
 import os
 
+from bpy_helpers import mesh_arrays, nearest_index, worst_corner_uv_difference
 from meshes import DATA, read_obj
 from objfile import faces_of, read_obj_uv
 from subdivision_shading.ops_subdiv import subdivide
 
-
-def mesh_arrays(mesh):
-    n_v, n_c, n_f = len(mesh.vertices), len(mesh.loops), len(mesh.polygons)
-    p = np.empty(3 * n_v, np.float32)
-    mesh.attributes["position"].data.foreach_get("vector", p)
-    cv = np.empty(n_c, np.int32)
-    mesh.attributes[".corner_vert"].data.foreach_get("value", cv)
-    start = np.empty(n_f, np.int32)
-    mesh.polygons.foreach_get("loop_start", start)
-    return p.reshape(-1, 3).astype(np.float64), cv, np.append(start, n_c)
 
 
 def blender_subsurf(obj, levels, boundary_smooth):
@@ -99,14 +90,6 @@ def test_boundary_smooth_settings_give_different_corners(clean_scene):
     assert np.abs(a - b).max() > 1e-3
 
 
-def kd_match(ours, theirs):
-    """For each row of ``ours``, the index of the nearest row of ``theirs``."""
-    tree = KDTree(theirs.shape[0])
-    for i, co in enumerate(theirs):
-        tree.insert(co, i)
-    tree.balance()
-    return np.array([tree.find(co)[1] for co in ours])
-
 
 def uv_object(name):
     p, cv, fo, uv = read_obj_uv(os.path.join(DATA, name))
@@ -130,21 +113,8 @@ def test_catmull_clark_uvs_match_blenders_subsurf(clean_scene, name, levels, uv_
     mod.levels, mod.use_limit_surface, mod.use_creases = levels, False, False
     mod.uv_smooth = uv_smooth
     evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    mesh = evaluated.to_mesh()
-    bp, bcv, bfo = mesh_arrays(mesh)
-    buv = np.empty(len(mesh.loops) * 2, np.float32)
-    mesh.attributes["UV"].data.foreach_get("vector", buv)
-    buv = buv.reshape(-1, 2)
+    worst = worst_corner_uv_difference(ours, our_uv, evaluated.to_mesh())
     evaluated.to_mesh_clear()
-    vmap = kd_match(ours.positions, bp)
-    centre = lambda pos, c, f: np.add.reduceat(pos[c], f[:-1], axis=0) / np.diff(f)[:, None]  # noqa
-    fmap = kd_match(centre(ours.positions, ours.corner_verts, ours.face_offsets),
-                    centre(bp, bcv, bfo))
-    worst = 0.0
-    for f in range(ours.n_faces):
-        theirs = {int(bcv[k]): buv[k] for k in range(bfo[fmap[f]], bfo[fmap[f] + 1])}
-        for c in range(ours.face_offsets[f], ours.face_offsets[f + 1]):
-            worst = max(worst, np.abs(theirs[int(vmap[ours.corner_verts[c]])] - our_uv[c]).max())
     assert worst < 1e-5
 
 

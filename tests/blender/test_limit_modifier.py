@@ -23,21 +23,14 @@ import numpy as np
 import pytest
 from mathutils.kdtree import KDTree
 
-from bpy_helpers import add_cube, positions, run, select_only
+from bpy_helpers import (add_cube, mesh_arrays, nearest_index, positions, run, select_only,
+                         worst_corner_uv_difference)
 from meshes import read_obj
 from objfile import faces_of
 from subdivision_shading.ops_subdiv import subdivide
 
 QUALITY = 6
 
-
-def mesh_arrays(mesh):
-    n_c = len(mesh.loops)
-    cv = np.empty(n_c, np.int32)
-    mesh.attributes[".corner_vert"].data.foreach_get("value", cv)
-    start = np.empty(len(mesh.polygons), np.int32)
-    mesh.polygons.foreach_get("loop_start", start)
-    return positions(mesh).astype(np.float64), cv, np.append(start, n_c)
 
 
 def modifier_positions(obj, levels, quality=QUALITY, limit=True, creases=False,
@@ -210,13 +203,6 @@ def uv_object(name):
     return obj, p, cv, fo, uv
 
 
-def nearest_index(ours, theirs):
-    tree = KDTree(theirs.shape[0])
-    for i, co in enumerate(theirs):
-        tree.insert(co, i)
-    tree.balance()
-    return np.array([tree.find(co)[1] for co in ours])
-
 
 @pytest.mark.parametrize("uv_smooth", ["PRESERVE_BOUNDARIES", "NONE"])
 @pytest.mark.parametrize("levels", [1, 2])
@@ -230,21 +216,8 @@ def test_uvs_on_the_limit_match_blenders_modifier(clean_scene, name, levels, uv_
     mod.levels, mod.quality, mod.use_limit_surface, mod.use_creases = levels, QUALITY, True, False
     mod.uv_smooth = uv_smooth
     evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    mesh = evaluated.to_mesh()
-    bp, bcv, bfo = mesh_arrays(mesh)
-    buv = np.empty(len(mesh.loops) * 2, np.float32)
-    mesh.attributes["UV"].data.foreach_get("vector", buv)
-    buv = buv.reshape(-1, 2)
+    worst = worst_corner_uv_difference(ours, our_uv, evaluated.to_mesh())
     evaluated.to_mesh_clear()
-    vmap = nearest_index(ours.positions, bp)
-    centre = lambda pos, c, f: np.add.reduceat(pos[c], f[:-1], axis=0) / np.diff(f)[:, None]  # noqa
-    fmap = nearest_index(centre(ours.positions, ours.corner_verts, ours.face_offsets),
-                         centre(bp, bcv, bfo))
-    worst = 0.0
-    for f in range(ours.n_faces):
-        theirs = {int(bcv[k]): buv[k] for k in range(bfo[fmap[f]], bfo[fmap[f] + 1])}
-        for c in range(ours.face_offsets[f], ours.face_offsets[f + 1]):
-            worst = max(worst, np.abs(theirs[int(vmap[ours.corner_verts[c]])] - our_uv[c]).max())
     assert worst < 1e-6
     if uv_smooth == "PRESERVE_BOUNDARIES":  # and the limit moved them: something to see
         refined = subdivide(p, cv, fo, levels=levels, use_limit_surface=False)

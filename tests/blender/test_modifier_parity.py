@@ -15,6 +15,7 @@ import bpy
 import numpy as np
 import pytest
 
+from bpy_helpers import mesh_arrays
 from meshes import (back_to_back, bowtie, components, creased_grid, fin, flat, flower,
                     match_points, read_obj, repeated_corner)
 from objfile import faces_of
@@ -74,16 +75,6 @@ def make_object(name):
     bpy.context.scene.collection.objects.link(obj)
     return obj
 
-
-def mesh_arrays(mesh):
-    n_v, n_c, n_f = len(mesh.vertices), len(mesh.loops), len(mesh.polygons)
-    p = np.empty(3 * n_v, np.float32)
-    mesh.attributes["position"].data.foreach_get("vector", p)
-    cv = np.empty(n_c, np.int32)
-    mesh.attributes[".corner_vert"].data.foreach_get("value", cv)
-    start = np.empty(n_f, np.int32)
-    mesh.polygons.foreach_get("loop_start", start)
-    return p.reshape(-1, 3).astype(np.float64), cv.astype(np.int64), np.append(start, n_c)
 
 
 def add_creases(obj, name):
