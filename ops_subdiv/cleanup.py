@@ -286,6 +286,9 @@ class Joined:
     vertex_map : (V,) int
         The joined vertex of every input vertex (positions[vertex_map] is
         every input vertex's new position).
+    kept : (V',) int
+        The input vertex each joined vertex stands for (its group's first):
+        per-vertex data of the input is ``data[kept]``.
     n_joined : int
         Input vertices that were joined to an earlier one.
     """
@@ -295,6 +298,7 @@ class Joined:
     face_offsets: np.ndarray
     sharp_edges: np.ndarray
     vertex_map: np.ndarray
+    kept: np.ndarray
     n_joined: int
 
 
@@ -320,7 +324,33 @@ def _close_pairs(p, tolerance):
     return np.concatenate(pairs) if pairs else np.zeros((0, 2), dtype=INDEX)
 
 
-def join_coincident(positions, corner_verts, face_offsets, tolerance=0.0):
+#: Largest angle (degrees) between the two sides' corner normals at a joined
+#: edge's ends that still counts as one smooth surface (a seam a file split
+#: for its UVs alone, not for a hard edge).
+SEAM_ANGLE = 2.0
+
+
+def _same_normals(normals, new_cv, nxt, order, starts, group, lo, seam_angle):
+    """Per joined edge: whether every half-edge on it has, at each of the edge's
+    two ends, a corner normal within ``seam_angle`` of the first half-edge's."""
+    if normals.shape != (new_cv.size, 3):
+        raise SubdivisionError(
+            f"corner_normals must have shape ({new_cv.size}, 3); got {normals.shape}")
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    unit = np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
+    corner = np.arange(new_cv.size, dtype=INDEX)
+    at_lo = np.where(new_cv == lo, corner, nxt)  # the half-edge's corner at each end
+    at_hi = np.where(new_cv == lo, nxt, corner)
+    first = order[starts][group]  # the group's first half-edge, per half-edge
+    cos = np.cos(np.radians(seam_angle))
+    worst = np.full(starts.size, np.inf)
+    for ends in (at_lo, at_hi):
+        np.minimum.at(worst, group, np.einsum("ij,ij->i", unit[ends], unit[ends[first]]))
+    return worst >= cos
+
+
+def join_coincident(positions, corner_verts, face_offsets, tolerance=0.0, corner_normals=None,
+                    seam_angle=SEAM_ANGLE):
     """Join vertices at the same position, keeping the joined edges sharp.
 
     Meshes split along their hard edges (what glTF, PLY and many game
@@ -341,6 +371,14 @@ def join_coincident(positions, corner_verts, face_offsets, tolerance=0.0):
         Largest distance between two vertices that are joined (0: only
         vertices at exactly the same position).  Groups are joined
         transitively (a chain of close vertices becomes one).
+    corner_normals : (C, 3) float, optional
+        The input's shading normal of every corner (a file's normals).  A
+        joined edge is kept sharp only where the two sides' normals differ by
+        more than ``seam_angle`` at one of its ends: pieces split for their
+        UVs alone (the same normal on both sides) are joined smooth.  Without
+        them every joined edge is kept sharp (each piece was shaded alone).
+    seam_angle : float
+        Degrees, see ``corner_normals``.
 
     Returns
     -------
@@ -388,6 +426,10 @@ def join_coincident(positions, corner_verts, face_offsets, tolerance=0.0):
     np.minimum.at(key_min, group, old_key)
     np.maximum.at(key_max, group, old_key)
     seam = (key_min != key_max) & (lo[order[starts]] != hi[order[starts]])
+    if corner_normals is not None and seam.any():
+        seam &= ~_same_normals(np.asarray(corner_normals, dtype=np.float64), new_cv, nxt,
+                               order, starts, group, lo, seam_angle)
     sharp = np.stack([lo[order[starts]][seam], hi[order[starts]][seam]], axis=1)
     return Joined(positions=p[first], corner_verts=new_cv, face_offsets=fo,
-                  sharp_edges=sharp, vertex_map=vertex_map, n_joined=int(n - first.sum()))
+                  sharp_edges=sharp, vertex_map=vertex_map, kept=np.flatnonzero(first),
+                  n_joined=int(n - first.sum()))

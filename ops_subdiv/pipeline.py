@@ -58,7 +58,7 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
         Defaults to ``Settings()``; keyword ``overrides`` replace single fields,
         e.g. ``subdivide(p, cv, fo, scheme='LOOP', levels=3)``.
     base_normals : (V, 3) float, optional
-        The input mesh's normals, used with ``normal_weighting='CUSTOM'``.
+        The input mesh's normals, used with ``normal_weighting='CUSTOM'`` (and 'AUTO').
     blend_weights : (V,) float, optional
         Per-vertex blend weights, used with ``blend_source='ATTRIBUTE'``;
         clamped to [0, 1].
@@ -150,6 +150,7 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
     """
     if not plan.fits(settings):
         raise SubdivisionError("the plan was built for other scheme, levels or boundary settings")
+    settings = settings.resolved(base_normals is not None)
     p = _as_positions(positions)
     if p.shape[0] != plan.n_input_verts:
         raise SubdivisionError(

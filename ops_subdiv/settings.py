@@ -1,6 +1,6 @@
 """The engine's settings, validated once, with the operator's names and values."""
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 from .catmull_clark import BOUNDARY_SMOOTH
 from .errors import SubdivisionError
@@ -9,7 +9,7 @@ from .schemes import SCHEMES
 
 CHOICES = {
     "scheme": tuple(SCHEMES),
-    "normal_weighting": (*NORMAL_WEIGHTING, "CUSTOM"),
+    "normal_weighting": (*NORMAL_WEIGHTING, "CUSTOM", "AUTO"),
     "averaging": ("LINEAR", "SPHERICAL"),
     "blend_source": ("ALL", "IRREGULAR", "ATTRIBUTE"),
     "blend_interpolation": ("LINEAR", "SUBDIVISION"),
@@ -30,9 +30,12 @@ class Settings:
     normal_level : int
         The level whose mesh gives the base normals (0 = the input mesh);
         subdivision of normals runs from there to ``levels`` (paper §4.1, Fig. 4).
-    normal_weighting : {'ANGLE', 'AREA', 'UNIFORM', 'CUSTOM'}
+    normal_weighting : {'ANGLE', 'AREA', 'UNIFORM', 'CUSTOM', 'AUTO'}
         How base and surface normals weight the faces; ``'CUSTOM'`` takes the
-        caller's ``base_normals`` (only with ``normal_level == 0``).
+        caller's ``base_normals`` (only with ``normal_level == 0``);
+        ``'AUTO'`` is ``'CUSTOM'`` when the caller gives ``base_normals`` and
+        ``normal_level`` is 0, else ``'ANGLE'`` (:meth:`resolved`): authored
+        normals are kept when there are any.
     averaging : {'LINEAR', 'SPHERICAL'}
         Combine normals linearly and normalize, or take the spherical average
         of Buss & Fillmore (paper §3).
@@ -106,6 +109,27 @@ class Settings:
                 f"spherical_tolerance must be in (0, 1) radians; got {self.spherical_tolerance}")
         if not abs(float(self.blend_factor)) < float("inf"):
             raise SubdivisionError(f"blend_factor must be finite; got {self.blend_factor}")
+
+    def resolved(self, has_base_normals):
+        """These settings with ``'AUTO'`` weighting made concrete.
+
+        Parameters
+        ----------
+        has_base_normals : bool
+            The caller has the mesh's own (authored) normals to give as
+            ``base_normals``.
+
+        Returns
+        -------
+        Settings
+            ``self`` unless ``normal_weighting`` is ``'AUTO'``; then a copy
+            with ``'CUSTOM'`` (base normals given, ``normal_level`` 0) or
+            ``'ANGLE'``.
+        """
+        if self.normal_weighting != "AUTO":
+            return self
+        custom = has_base_normals and self.normal_level == 0
+        return replace(self, normal_weighting="CUSTOM" if custom else "ANGLE")
 
     @classmethod
     def names(cls):

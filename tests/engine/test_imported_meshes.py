@@ -73,6 +73,67 @@ def test_the_joined_groups_keep_the_first_vertex_and_the_order_of_first_appearan
     assert j.sharp_edges.tolist() == [[1, 2]]
 
 
+def test_kept_names_the_first_input_vertex_of_every_joined_vertex():
+    p, cv, fo = cube()
+    sp, scv, sfo = split(p, cv, fo)
+    j = join_coincident(sp, scv, sfo)
+    assert np.array_equal(j.vertex_map[j.kept], np.arange(len(j.positions)))
+    assert np.all(j.kept[j.vertex_map] <= np.arange(len(sp)))  # the group's first
+    assert np.array_equal(sp[j.kept], j.positions)
+
+
+def face_corner_normals(p, cv, fo):
+    """Each corner the normal of its face (Newell's, normalized): a faceted file's normals."""
+    n = np.zeros((len(fo) - 1, 3))
+    for f in range(len(fo) - 1):
+        ring = p[cv[fo[f]:fo[f + 1]]]
+        n[f] = np.cross(ring, np.roll(ring, -1, axis=0)).sum(axis=0)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    return np.repeat(n, np.diff(fo), axis=0)
+
+
+def test_joined_edges_whose_two_sides_have_one_normal_are_joined_smooth():
+    # a grid split into two halves along x = 10 (a UV seam), the file's normals all +z:
+    # the seam's 20 edges are joined and none of them is kept sharp
+    p, cv, fo = quad_grid(20, 20)
+    column = np.tile(np.arange(20), 20)  # every face's x cell
+    right = np.repeat(column >= 10, 4)
+    sp = np.concatenate([p, p[p[:, 0] == 10]])
+    extra = {v: len(p) + k for k, v in enumerate(np.flatnonzero(p[:, 0] == 10))}
+    scv = np.array([extra[v] if r and v in extra else v for v, r in zip(cv, right)])
+    j = join_coincident(sp, scv, fo)
+    assert j.n_joined == 21 and len(j.sharp_edges) == 20  # without normals: all sharp
+    up = np.tile([0.0, 0.0, 1.0], (len(scv), 1))
+    smooth = join_coincident(sp, scv, fo, corner_normals=up)
+    assert smooth.n_joined == 21 and len(smooth.sharp_edges) == 0
+
+
+def test_joined_edges_whose_sides_have_different_normals_stay_sharp():
+    p, cv, fo = cube()
+    sp, scv, sfo = split(p, cv, fo)
+    j = join_coincident(sp, scv, sfo, corner_normals=face_corner_normals(sp, scv, sfo))
+    assert len(j.sharp_edges) == 12  # 90 degrees at every edge of the cube
+
+
+def test_the_seam_angle_decides_between_smooth_and_sharp():
+    # two faces of a slightly folded strip, 1 degree apart, each with its flat normal
+    a = np.radians(1.0)
+    p = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+                  [1, 0, 0], [2, 0, np.sin(a)], [2, 1, np.sin(a)], [1, 1, 0]], float)
+    cv, fo = np.arange(8), np.array([0, 4, 8])
+    normals = face_corner_normals(p, cv, fo)
+    assert len(join_coincident(p, cv, fo, corner_normals=normals).sharp_edges) == 0
+    assert len(join_coincident(p, cv, fo, corner_normals=normals,
+                               seam_angle=0.5).sharp_edges) == 1
+
+
+def test_join_coincident_refuses_corner_normals_of_the_wrong_shape():
+    p, cv, fo = cube()
+    sp, scv, sfo = split(p, cv, fo)
+    with pytest.raises(SubdivisionError):
+        join_coincident(sp, scv, sfo, corner_normals=np.zeros((3, 3)))
+
+
 def test_join_coincident_refuses_bad_positions():
     with pytest.raises(SubdivisionError):
         join_coincident(np.full((3, 3), np.nan), [0, 1, 2], [0, 3])

@@ -222,6 +222,33 @@ def test_custom_normals_need_normal_level_0():
         Settings(normal_weighting="CUSTOM", levels=2, normal_level=1)
 
 
+def test_auto_weighting_with_base_normals_is_custom_weighting():
+    p, cv, fo = icosahedron()
+    authored = unit(p + np.array([0.3, -0.2, 0.5]))  # not the mesh's own normals
+    auto = subdivide(p, cv, fo, scheme="LOOP", levels=2, normal_weighting="AUTO",
+                     base_normals=authored)
+    custom = subdivide(p, cv, fo, scheme="LOOP", levels=2, normal_weighting="CUSTOM",
+                       base_normals=authored)
+    assert np.array_equal(auto.normals, custom.normals)
+    assert auto.settings.normal_weighting == "CUSTOM"
+
+
+def test_auto_weighting_without_base_normals_is_angle_weighting():
+    auto = subdivide(*read_obj("mixedFaring.obj"), levels=2, normal_weighting="AUTO")
+    angle = subdivide(*read_obj("mixedFaring.obj"), levels=2, normal_weighting="ANGLE")
+    assert np.array_equal(auto.normals, angle.normals)
+    assert auto.settings.normal_weighting == "ANGLE"
+
+
+def test_auto_weighting_above_normal_level_0_ignores_base_normals():
+    p, cv, fo = icosahedron()
+    up = np.tile([0.0, 0.0, 1.0], (12, 1))
+    auto = subdivide(p, cv, fo, scheme="LOOP", levels=2, normal_level=1,
+                     normal_weighting="AUTO", base_normals=up)
+    angle = subdivide(p, cv, fo, scheme="LOOP", levels=2, normal_level=1)
+    assert np.array_equal(auto.normals, angle.normals)
+
+
 def test_custom_normals_need_base_normals():
     with pytest.raises(SubdivisionError, match="base_normals are needed"):
         subdivide(*cube(), normal_weighting="CUSTOM")
