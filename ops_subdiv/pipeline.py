@@ -41,8 +41,9 @@ from .settings import Settings
 
 
 def subdivide(positions, corner_verts, face_offsets, settings=None, *,
-              base_normals=None, blend_weights=None, sharp_edges=None, creases=None,
-              plan=None, timings=None, defer_surface=False, **overrides):
+              base_normals=None, base_corner_normals=None, blend_weights=None,
+              sharp_edges=None, creases=None, plan=None, timings=None, defer_surface=False,
+              **overrides):
     """Subdivide a polygon mesh and its normals (subdivision shading).
 
     Parameters
@@ -59,6 +60,11 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
         e.g. ``subdivide(p, cv, fo, scheme='LOOP', levels=3)``.
     base_normals : (V, 3) float, optional
         The input mesh's normals, used with ``normal_weighting='CUSTOM'`` (and 'AUTO').
+    base_corner_normals : (C, 3) float, optional
+        The input mesh's normal of every corner (a file's or an artist's
+        custom normals), instead of ``base_normals``: each vertex of the mesh
+        the normals live on averages its own corners' normals, so on a mesh
+        cut along sharp edges each side of a hard edge keeps its own normal.
     blend_weights : (V,) float, optional
         Per-vertex blend weights, used with ``blend_source='ATTRIBUTE'``;
         clamped to [0, 1].
@@ -108,11 +114,12 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
         if timings is not None:
             timings["plan"] = timings.get("plan", 0.0) + time.perf_counter() - start
     return evaluate(plan, p, settings, base_normals=base_normals,
-                    blend_weights=blend_weights, timings=timings, defer_surface=defer_surface)
+                    base_corner_normals=base_corner_normals, blend_weights=blend_weights,
+                    timings=timings, defer_surface=defer_surface)
 
 
-def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None,
-             timings=None, defer_surface=False):
+def evaluate(plan, positions, settings, *, base_normals=None, base_corner_normals=None,
+             blend_weights=None, timings=None, defer_surface=False):
     """Push positions and normals through a plan (see :func:`subdivide`).
 
     Parameters
@@ -123,6 +130,8 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
     positions : (V, 3) float
     settings : Settings
     base_normals : (V, 3) float, optional
+        As for :func:`subdivide`.
+    base_corner_normals : (C, 3) float, optional
         As for :func:`subdivide`.
     blend_weights : (V,) float, optional
         As for :func:`subdivide`.
@@ -150,7 +159,7 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
     """
     if not plan.fits(settings):
         raise SubdivisionError("the plan was built for other scheme, levels or boundary settings")
-    settings = settings.resolved(base_normals is not None)
+    settings = settings.resolved(base_normals is not None or base_corner_normals is not None)
     p = _as_positions(positions)
     if p.shape[0] != plan.n_input_verts:
         raise SubdivisionError(
@@ -159,7 +168,9 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
     clock = Clock(timings)
     flat = settings.geometry == "FLAT"
     with clock("normals"):
-        if settings.normal_weighting == "CUSTOM":
+        if settings.normal_weighting == "CUSTOM" and base_corner_normals is not None:
+            normals = _corner_normals_per_vertex(plan, base_corner_normals)
+        elif settings.normal_weighting == "CUSTOM":
             normals = normalize(plan.per_vertex(
                 as_vertex_values(base_normals, plan.n_input_verts, "base_normals", 3)))
             normals = normals[plan.normal_space(0)[1]]
@@ -208,6 +219,16 @@ def evaluate(plan, positions, settings, *, base_normals=None, blend_weights=None
         return result
     with clock("surface"):
         return result.finish()
+
+
+def _corner_normals_per_vertex(plan, corner_normals):
+    """Base normals from corner normals: per vertex of the normals' base mesh (cut along
+    the sharp edges, if any), the normalized sum of its corners' unit normals."""
+    n = as_vertex_values(corner_normals, plan.input_corner_verts.size, "base_corner_normals", 3)
+    topo, _ = plan.normal_space(0)
+    sums = np.zeros((topo.n_verts, 3))
+    np.add.at(sums, topo.corner_verts, normalize(plan.per_corner(n)))
+    return normalize(sums, in_place=True)
 
 
 def _flip_warnings(plan, settings, base_positions, positions):

@@ -249,6 +249,31 @@ def test_auto_weighting_above_normal_level_0_ignores_base_normals():
     assert np.array_equal(auto.normals, angle.normals)
 
 
+def test_corner_base_normals_average_per_vertex_like_vertex_base_normals():
+    p, cv, fo = read_obj("mixedFaring.obj")
+    rng = np.random.default_rng(5)
+    corners = unit(p[cv] + rng.normal(0, 0.2, (len(cv), 3)))
+    per_vertex = np.zeros_like(p)
+    np.add.at(per_vertex, cv, corners)
+    a = subdivide(p, cv, fo, levels=2, normal_weighting="CUSTOM", base_corner_normals=corners)
+    b = subdivide(p, cv, fo, levels=2, normal_weighting="CUSTOM", base_normals=unit(per_vertex))
+    assert np.allclose(a.subdivided_normals, b.subdivided_normals, atol=1e-12)
+
+
+def test_corner_base_normals_keep_each_side_of_a_sharp_edge():
+    # a cube with every edge sharp and the file's normals those of its faces: every
+    # subdivided corner normal is its coarse face's normal (flat-shaded, as the file)
+    p, cv, fo = cube()
+    faces = np.repeat(np.arange(6), 4)
+    face_normal = unit(np.array([np.cross(p[cv[4 * f + 1]] - p[cv[4 * f]],
+                                          p[cv[4 * f + 3]] - p[cv[4 * f]]) for f in range(6)]))
+    edges = np.array([[cv[i], cv[i + 1 if (i + 1) % 4 else i - 3]] for i in range(24)])
+    r = subdivide(p, cv, fo, levels=2, normal_weighting="CUSTOM", blend_factor=1.0,
+                  base_corner_normals=face_normal[faces], sharp_edges=edges)
+    origin = np.repeat(r.face_origin, np.diff(r.face_offsets))
+    assert np.allclose(r.corner_normals, face_normal[origin], atol=1e-12)
+
+
 def test_custom_normals_need_base_normals():
     with pytest.raises(SubdivisionError, match="base_normals are needed"):
         subdivide(*cube(), normal_weighting="CUSTOM")
