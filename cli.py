@@ -43,6 +43,7 @@ from .cli_options import (
     InputError,
     UsageError,
     assign_outputs,
+    check_deform_mode,
     check_settings,
     expand_inputs,
     extension,
@@ -243,6 +244,49 @@ def choose_objects(names, notes=None):
     return chosen
 
 
+#: Object types written with the meshes they carry: they hold no geometry.
+RIG_TYPES = {'ARMATURE', 'EMPTY'}
+
+
+def rig_of(objects):
+    """What the meshes hang from, to write with them into a glTF or FBX file.
+
+    The armatures of their Armature modifiers (the skin), and their parents up the
+    chain as long as they are armatures or empties (the glTF importer's node
+    hierarchy), each with its own parents.  A mesh or other parent is not taken: a
+    mesh file gets only the subdivided meshes.  In the order found, none twice.
+    """
+    found = []
+    chosen = {obj.as_pointer() for obj in objects}
+
+    def take(obj):
+        while obj is not None and obj.type in RIG_TYPES:
+            if obj.as_pointer() not in chosen:
+                chosen.add(obj.as_pointer())
+                found.append(obj)
+            obj = obj.parent
+
+    for obj in objects:
+        take(obj.parent)
+        for modifier in obj.modifiers:
+            if modifier.type == 'ARMATURE':
+                take(modifier.object)
+    return found
+
+
+def rig_note(rig):
+    """The note naming what is written with the meshes, or None."""
+    if not rig:
+        return None
+    parts = []
+    for obj in rig:
+        if obj.type == 'ARMATURE':
+            parts.append(f"armature '{obj.name}' ({_plural(len(obj.data.bones), 'bone')})")
+        else:
+            parts.append(f"empty '{obj.name}'")
+    return f"written with what the meshes hang from: {', '.join(parts)}"
+
+
 def count_faces(objects, sources=False):
     """Faces of the objects' meshes, each mesh counted once; with ``sources``, of the
     meshes a run reads (an object's cage, where it has one)."""
@@ -410,8 +454,11 @@ def _write_error(path, reason):
     return InputError(f"cannot write '{path}': {reason}")
 
 
-def write_output(path, objects):
+def write_output(path, objects, rig=()):
     """Write the file: the whole .blend, or the subdivided objects in a mesh format.
+
+    ``rig`` (:func:`rig_of`) is written with the objects where the format holds
+    armatures and animation (glTF, FBX): the skins and actions come with them.
 
     A mesh file is exported into a temporary folder next to the target, checked
     (:func:`cli_options.written_problem`: not empty, every face there, the sizes
@@ -445,7 +492,7 @@ def write_output(path, objects):
         raise _write_error(path, error.strerror) from None
     try:
         written = os.path.join(temporary, name)
-        with exportable(objects):
+        with exportable(list(objects) + (list(rig) if fmt.rigs else [])):
             expected = expected_contents(objects)
             try:
                 op('EXEC_DEFAULT', filepath=written, **_supported(op, fmt.export_kwargs))
@@ -530,7 +577,11 @@ def process(conversion, request, say):
     faces_in, faces_out = run.LAST_RUN.faces_in, run.LAST_RUN.faces_out
     subdivided = time.perf_counter()
     say(f"subdivided in {subdivided - start - read_time:.2f} s; writing {conversion.output}")
-    write_output(conversion.output, objects)
+    rig = rig_of(objects) if format_of(conversion.output).rigs else []
+    note = rig_note(rig)
+    if note is not None:
+        say(f"note: {note}")
+    write_output(conversion.output, objects, rig)
     end = time.perf_counter()
     say(f"written in {end - subdivided:.2f} s")
     warning = normals_warning(conversion.output, objects)
@@ -584,6 +635,7 @@ def run_command(argv):
     sources = expand_inputs(request.inputs, notes=notes) or [None]
     conversions = assign_outputs(sources, request.output, request.format, request.save,
                                  current_file=bpy.data.filepath)
+    check_deform_mode(request.options, conversions)
     if not request.quiet:
         for note in notes:
             _print(f"note: {note}")

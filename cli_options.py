@@ -56,9 +56,18 @@ class Format:
     export_kwargs: dict = field(default_factory=dict)
     addon: str = ""
     addon_label: str = ""
+    #: The file holds armatures, skins and animation (glTF, FBX): the armatures and
+    #: empties the subdivided meshes hang from are written with them (``cli.rig_of``).
+    rigs: bool = False
 
+
+#: What a glTF file keeps of a rig: the skins (joints and weights from the vertex
+#: groups) and the actions.
+GLTF_RIG = {"export_skins": True, "export_animations": True}
 
 #: Keyword arguments are only passed when the operator has them (versions differ).
+#: FBX is written without leaf bones: Blender's exporter would add an ``_end`` bone
+#: to every chain, and a rig read back would have more bones than the one written.
 FORMATS = {
     ".blend": Format(".blend", "Blender"),
     ".obj": Format(".obj", "OBJ", ("wm", "obj_import"), ("wm", "obj_export"),
@@ -70,16 +79,17 @@ FORMATS = {
     ".gltf": Format(".gltf", "glTF", ("import_scene", "gltf"), ("export_scene", "gltf"),
                     import_kwargs={"merge_vertices": True, "disable_bone_shape": True},
                     export_kwargs={"export_format": 'GLTF_SEPARATE', "use_selection": True,
-                                   "export_normals": True},
-                    addon="io_scene_gltf2", addon_label="glTF 2.0"),
+                                   "export_normals": True, **GLTF_RIG},
+                    addon="io_scene_gltf2", addon_label="glTF 2.0", rigs=True),
     ".glb": Format(".glb", "glTF binary", ("import_scene", "gltf"), ("export_scene", "gltf"),
                    import_kwargs={"merge_vertices": True, "disable_bone_shape": True},
                    export_kwargs={"export_format": 'GLB', "use_selection": True,
-                                  "export_normals": True},
-                   addon="io_scene_gltf2", addon_label="glTF 2.0"),
+                                  "export_normals": True, **GLTF_RIG},
+                   addon="io_scene_gltf2", addon_label="glTF 2.0", rigs=True),
     ".fbx": Format(".fbx", "FBX", ("import_scene", "fbx"), ("export_scene", "fbx"),
-                   export_kwargs={"use_selection": True},
-                   addon="io_scene_fbx", addon_label="FBX"),
+                   export_kwargs={"use_selection": True, "add_leaf_bones": False,
+                                  "bake_anim": True},
+                   addon="io_scene_fbx", addon_label="FBX", rigs=True),
 }
 
 FORMAT_NAMES = tuple(ext[1:] for ext in FORMATS)
@@ -616,6 +626,32 @@ def _refuse_in_place(conversions, current_file, same):
                     else "; write it elsewhere")
             raise UsageError(f"'{conversion.name}' would be overwritten by its own output "
                              f"'{conversion.output}'{hint}")
+
+
+def check_deform_mode(options, conversions):
+    """Refuse ``--deform-mode FOLLOW`` or ``AUTO`` for a glTF or FBX output.
+
+    Following the deformation keeps the mesh as the cage and subdivides it in a
+    Geometry Nodes modifier after its deformers, which these exporters do not write:
+    the file would get the cage.  A glTF or FBX file keeps the rig instead (the
+    skin and the actions deform the static subdivided mesh, whose vertex groups
+    went through the same stencils); a .blend keeps the modifier, and OBJ, PLY and
+    STL write the evaluated, deformed result.
+
+    Raises
+    ------
+    UsageError
+    """
+    mode = options.get("deform_mode", 'STATIC')
+    if mode == 'STATIC':
+        return
+    for conversion in conversions:
+        if conversion.output is not None and FORMATS.get(extension(conversion.output),
+                                                          FORMATS[".obj"]).rigs:
+            raise UsageError(
+                f"--deform-mode {mode} cannot be written to '{conversion.output}': glTF and "
+                f"FBX files get the static subdivided mesh with its skin and animation "
+                f"(leave --deform-mode out), a .blend file the result that follows")
 
 
 #: The longest error text on a message line (a Python exporter's traceback is cut to its end).
