@@ -6,12 +6,13 @@ numpy arrays of Blender's own dtypes; the only Python loop over elements reads v
 access to them.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
 
 from . import attributes, compat
+from .ops_subdiv.cleanup import join_coincident
 from .names import (BLEND_WEIGHTS_ATTRIBUTE, CORNER_EDGE, CORNER_VERT, CREASE_EDGE, CREASE_VERT,
                     CUSTOM_NORMAL, EDGE_VERTS, MATERIAL_INDEX, POSITION, SHARP_EDGE, SHARP_FACE,
                     VISUALIZE_ATTRIBUTES)
@@ -69,6 +70,7 @@ class MeshInput:
     vertex_groups: object = None  # attributes.VertexGroups of the object, or None
     sharp_edges: np.ndarray | None = None  # (S, 2) vertex pairs to keep sharp
     creases: tuple | None = None  # see read_creases
+    read_sharp: bool = False  # use_sharp_edges: sharp_edges were read (None: none marked)
 
 
 @dataclass
@@ -309,6 +311,7 @@ def triangulated(mesh_input, tri_corners, tri_faces):
         vertex_groups=mesh_input.vertex_groups,
         sharp_edges=mesh_input.sharp_edges,
         creases=mesh_input.creases,
+        read_sharp=mesh_input.read_sharp,
     )
 
 
@@ -348,10 +351,103 @@ def read_mesh(mesh, triangles_only, obj=None, use_sharp_edges=False, use_creases
         vertex_groups=attributes.read_vertex_groups(obj, mesh),
         sharp_edges=read_sharp_edges(mesh, face_offsets) if use_sharp_edges else None,
         creases=read_creases(mesh) if use_creases else None,
+        read_sharp=use_sharp_edges,
     )
     if triangles_only and np.any(np.diff(face_offsets) > 3):
         mesh_input = triangulated(mesh_input, *read_loop_triangles(mesh))
     return mesh_input
+
+
+@dataclass
+class JoinedInput:
+    """What :func:`join_split_vertices` did to a mesh input."""
+
+    n_joined: int = 0  # input vertices joined to an earlier one
+    n_seams: int = 0  # joined edges kept sharp (the sides' normals differ)
+    differing: tuple = ()  # names of the per-vertex data whose joined copies differed
+
+
+def _first_of_groups(values, joined):
+    """Per-vertex ``values`` (V, ...) on the joined vertices, and whether any
+    joined copy held another value than its group's first."""
+    kept = values[joined.kept]
+    differs = bool(np.any(kept[joined.vertex_map] != values))
+    return kept, differs
+
+
+def join_split_vertices(mesh_input, corner_normals=None):
+    """Join the input's vertices that sit at the same position.
+
+    Files split a mesh along its hard edges and UV seams (glTF, PLY and many
+    game exporters store a vertex per normal and UV); subdivided as they
+    are, the pieces come apart.  Joined first, they are one surface: the
+    joined edges where the file's normals differ (``corner_normals``, see
+    :func:`ops_subdiv.cleanup.join_coincident`) join the sharp edges when
+    ``mesh_input`` reads them, so the result shades as the input did.
+    Per-vertex data (attributes, shape keys, vertex groups, vertex creases)
+    takes each group's first vertex's values; where the copies differed the
+    returned :class:`JoinedInput` names the data.  Nothing joined: the input
+    is returned as it is (numbering and all).
+
+    Parameters
+    ----------
+    mesh_input : MeshInput
+    corner_normals : (C_mesh, 3) float, optional
+        The mesh's shading normal of every mesh corner (``corner_source``
+        picks the engine's corners); None: every joined edge is a seam.
+
+    Returns
+    -------
+    mesh_input : MeshInput
+    joined : JoinedInput
+    """
+    normals = None if corner_normals is None else corner_normals[mesh_input.corner_source]
+    j = join_coincident(mesh_input.positions, mesh_input.corner_verts,
+                        mesh_input.face_offsets, corner_normals=normals)
+    if j.n_joined == 0:
+        return mesh_input, JoinedInput()
+    differing = []
+    point_attributes = []
+    for attribute in mesh_input.attributes:
+        if attribute.domain == 'POINT':
+            values, differs = _first_of_groups(attribute.values, j)
+            attribute = attributes.Attribute(attribute.name, attribute.domain,
+                                             attribute.data_type, values)
+            if differs:
+                differing.append(attribute.name)
+        point_attributes.append(attribute)
+    shape_keys = []
+    for key in mesh_input.shape_keys:
+        positions, differs = _first_of_groups(key.positions, j)
+        if differs:
+            differing.append(f"shape key {key.name}")
+        shape_keys.append(replace(key, positions=positions))
+    groups = mesh_input.vertex_groups
+    if groups is not None:
+        weights, differs = _first_of_groups(groups.weights.T, j)
+        if differs:
+            differing.append("vertex group weights")
+        groups = replace(groups, weights=np.ascontiguousarray(weights.T))
+    creases = mesh_input.creases
+    if creases is not None:
+        pairs, edge_values, vertex_values = creases
+        if pairs is not None:
+            pairs = j.vertex_map[pairs]
+        if vertex_values is not None:
+            vertex_values, differs = _first_of_groups(vertex_values, j)
+            if differs:
+                differing.append("vertex creases")
+        creases = (pairs, edge_values, vertex_values)
+    sharp = mesh_input.sharp_edges
+    if sharp is not None or mesh_input.read_sharp:
+        parts = [j.sharp_edges] + ([] if sharp is None else [j.vertex_map[sharp]])
+        sharp = np.concatenate(parts).astype(np.int32)
+        sharp = sharp if len(sharp) else None
+    joined_input = replace(
+        mesh_input, positions=j.positions.astype(mesh_input.positions.dtype),
+        corner_verts=j.corner_verts.astype(np.int32), attributes=point_attributes,
+        shape_keys=shape_keys, vertex_groups=groups, sharp_edges=sharp, creases=creases)
+    return joined_input, JoinedInput(j.n_joined, len(j.sharp_edges), tuple(differing))
 
 
 def average_per_vertex(corner_verts, corner_values, n_verts):
@@ -380,6 +476,41 @@ def average_per_vertex(corner_verts, corner_values, n_verts):
     normals = np.zeros_like(sums)
     normals[valid] = sums[valid] / lengths[valid, None]
     return normals, valid
+
+
+#: Custom normals within this angle (degrees) of their face's normal at this
+#: share of the corners are the face normals (a faceted file), not authored.
+FACETED_NORMAL_ANGLE = 1.0
+FACETED_NORMAL_SHARE = 0.99
+
+
+def read_authored_normals(mesh):
+    """The mesh's custom corner normals, when they are more than its face normals.
+
+    Parameters
+    ----------
+    mesh : bpy.types.Mesh
+
+    Returns
+    -------
+    normals : (C, 3) float32 array or None
+        The corner normals; None when the mesh has no custom normals, or when
+        they are (nearly everywhere) the normals of their faces, as a file
+        with one normal per face stores them.
+    faceted : bool
+        The mesh has custom normals and they are its face normals.
+    """
+    if not mesh.has_custom_normals or len(mesh.loops) == 0:
+        return None, False
+    corners = compat.read_corner_normals(mesh)
+    faces = _get(mesh.polygons, "normal", len(mesh.polygons), 3, np.float32).reshape(-1, 3)
+    sizes = np.diff(np.append(_get(mesh.polygons, "loop_start", len(mesh.polygons), 1,
+                                   np.int32), len(mesh.loops)))
+    cos = np.einsum("ij,ij->i", corners, np.repeat(faces, sizes, axis=0))
+    on_face = np.count_nonzero(cos >= np.cos(np.radians(FACETED_NORMAL_ANGLE)))
+    if on_face >= FACETED_NORMAL_SHARE * len(corners):
+        return None, True
+    return corners, False
 
 
 def read_base_normals(mesh):

@@ -49,6 +49,33 @@ def custom_normals_replaced_message(obj_name):
     return f"'{obj_name}': its custom normals were replaced by the subdivision shading normals"
 
 
+def custom_normals_kept_message(obj_name):
+    """INFO text: Auto weighting took the mesh's own custom normals as base normals."""
+    return (f"'{obj_name}': its own custom normals are the base normals (Weighting: Auto); "
+            f"set Weighting to Angle to recompute them from the faces")
+
+
+def faceted_normals_message(obj_name):
+    """INFO text: Auto weighting found custom normals that are only the face normals."""
+    return (f"'{obj_name}': its custom normals are its face normals (a file with one normal "
+            f"per face), so the base normals were computed from the faces (Weighting: Auto)")
+
+
+def joined_message(obj_name, n_joined, n_seams):
+    """INFO text: split vertices were joined before subdividing."""
+    sharp = (f"; {n_seams} joined edge(s) where the normals differ stay sharp"
+             if n_seams else "")
+    return (f"'{obj_name}': {n_joined} split vertices at the same position as another were "
+            f"joined, so the pieces are subdivided as one surface{sharp} (turn off Join Split "
+            f"Vertices to subdivide each piece alone)")
+
+
+def joined_differing_message(obj_name, names):
+    """WARNING text: joined copies of a vertex held different per-vertex data."""
+    return (f"'{obj_name}': joined vertices held different {', '.join(names)}; each joined "
+            f"vertex keeps its first copy's (turn off Join Split Vertices to keep them apart)")
+
+
 def dropped_data_message(obj_name, names):
     """WARNING text for mesh data that is not carried over."""
     return f"'{obj_name}': not carried over: {', '.join(names)}"

@@ -50,6 +50,9 @@ _CHOICE_TEXT = {
                           "Catmull-Clark subdivision: any polygons in, quads out"),
     },
     "normal_weighting": {
+        "AUTO": ("Auto", "Keep the mesh's own custom normals (an import's or an artist's) as the "
+                         "base normals when it has any that are not just its face normals and "
+                         "Normal Level is 0; otherwise Angle"),
         "ANGLE": ("Angle", "Weight each face normal by the face's corner angle at the vertex"),
         "AREA": ("Area", "Weight each face normal by the face's area"),
         "UNIFORM": ("Uniform", "Give every face around the vertex the same weight"),
@@ -154,7 +157,7 @@ SETTING_NAMES = (
     "scheme", "levels", "normal_level", "normal_weighting", "averaging",
     "spherical_tolerance", "spherical_iterations", "blend_source", "blend_attribute",
     "blend_interpolation", "blend_factor", "use_limit_surface", "boundary_smooth", "uv_smooth",
-    "use_creases", "use_sharp_edges", "geometry", "store_blend_weights", "visualize",
+    "use_creases", "use_sharp_edges", "join_split_vertices", "geometry", "store_blend_weights", "visualize",
 )
 
 #: Settings declared beside the others until the panel lays them out

@@ -48,6 +48,8 @@ def draw_subdivision(layout, props):
     col = layout.column(heading="Use")
     col.prop(props, "use_creases", text="Creases")
     col.prop(props, "use_sharp_edges", text="Sharp Edges")
+    col = layout.column(heading="Join")
+    col.prop(props, "join_split_vertices", text="Split Vertices")
 
 
 def draw_normals(layout, props):

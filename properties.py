@@ -126,7 +126,7 @@ class SettingsMixin(DeformMixin):
         name="Normal Weighting",
         description="How face normals are weighted into the base vertex normals",
         items=enum_items("normal_weighting"),
-        default='ANGLE',
+        default='AUTO',
         options=_OPTIONS,
         update=_setting_changed,
     )
@@ -232,6 +232,17 @@ class SettingsMixin(DeformMixin):
         description=(
             "Keep edges marked sharp (and faces shaded flat, unless every face is) sharp: "
             "each side gets its own subdivided normals"
+        ),
+        default=True,
+        options=_OPTIONS,
+        update=_setting_changed,
+    )
+    join_split_vertices: BoolProperty(
+        name="Join Split Vertices",
+        description=(
+            "Join vertices at the same position first (files split a mesh along its hard "
+            "edges and UV seams), so the pieces are subdivided as one closed surface; the "
+            "joined edges where the normals differ stay sharp (with Use Sharp Edges)"
         ),
         default=True,
         options=_OPTIONS,

@@ -27,6 +27,7 @@ from . import attributes, cage, compat, deform, mesh_io, messages, preferences, 
 from .cache import ResultCache, content_digest, result_key, topology_key
 from .names import DEFORM_SETTING_NAMES, RESERVED_NAMES, SETTING_NAMES
 from .ops_subdiv import SCHEMES, Settings, SubdivisionError, subdivide
+from .ops_subdiv.sharp import faceted_warning
 from .ops_subdiv.stencils import release_scratch
 
 
@@ -78,6 +79,7 @@ class MeshJob:
     unchanged: bool = False  # the mesh holds this very output: nothing to write
     carried: str = ""  # signature of what decides the data written (compute_job)
     verified: bool = False  # the mesh's data was checked against the stored digest
+    settings: object = None  # the engine settings of its run, 'AUTO' resolved (compute_job)
 
     @property
     def source(self):
@@ -311,7 +313,7 @@ def cached_subdivide(mesh_input, settings, base_normals, blend_weights):
     # Blender's vertex normals serve as surface normals unless sharp edges split them
     defer = settings.normal_weighting in BLENDER_SURFACE_WEIGHTINGS and sharp is None
     result = subdivide(mesh_input.positions, mesh_input.corner_verts,
-                       mesh_input.face_offsets, settings, base_normals=base_normals,
+                       mesh_input.face_offsets, settings, base_corner_normals=base_normals,
                        blend_weights=blend_weights, sharp_edges=sharp, creases=creases,
                        plan=RESULTS.plan(plan_key), defer_surface=defer)
     return result, key
@@ -334,6 +336,61 @@ def finish_with_blender_normals(mesh, result):
     if not np.all(np.abs(squared - 1.0) < 2e-3):  # |n| within about 1e-3 of 1
         return result.finish(None)
     return result.finish(surface.astype(np.float64))
+
+
+def join_job(job, mesh_input, props, reports):
+    """The job's mesh input with its split vertices joined (``join_split_vertices``).
+
+    An object that follows its deformation is not joined: its modifier reads
+    the cage's own vertices.
+    """
+    if not props.join_split_vertices or deform.follows(
+            props, job.objects, job.source, getattr(props, "keep_cage", True)):
+        return mesh_input
+    mesh = job.source
+    normals = compat.read_corner_normals(mesh) if mesh.has_custom_normals else None
+    try:
+        mesh_input, joined = mesh_io.join_split_vertices(mesh_input, normals)
+    except SubdivisionError as error:
+        raise Cancel(messages.object_message(job.objects[0].name, error)) from error
+    name = job.objects[0].name
+    if joined.n_joined:
+        reports.append(('INFO', messages.joined_message(name, joined.n_joined, joined.n_seams)))
+    if joined.differing:
+        reports.append(('WARNING', messages.joined_differing_message(name, joined.differing)))
+    return mesh_input
+
+
+def base_normals_of(mesh, mesh_input, settings, name, reports):
+    """The base normals a run gives the engine, and its settings with Auto resolved.
+
+    'CUSTOM' takes the mesh's corner normals (its own normals when it has no
+    custom ones, with a WARNING); 'AUTO' takes them when they are authored
+    (:func:`mesh_io.read_authored_normals`) and Normal Level is 0, else it
+    is 'ANGLE'.
+
+    Returns
+    -------
+    settings : ops_subdiv.Settings
+        With ``normal_weighting`` never 'AUTO'.
+    base_corner_normals : (C, 3) float32 array or None
+        Per engine corner.
+    """
+    weighting = settings.normal_weighting
+    corners = None
+    if weighting == 'CUSTOM':
+        corners = compat.read_corner_normals(mesh)
+        if not mesh.has_custom_normals:
+            reports.append(('WARNING', messages.custom_normals_fallback_message(name)))
+    elif weighting == 'AUTO' and settings.normal_level == 0:
+        corners, faceted = mesh_io.read_authored_normals(mesh)
+        if corners is not None:
+            reports.append(('INFO', messages.custom_normals_kept_message(name)))
+        elif faceted:
+            reports.append(('INFO', messages.faceted_normals_message(name)))
+    if corners is not None:
+        corners = corners[mesh_input.corner_source]
+    return settings.resolved(corners is not None), corners
 
 
 def compute_job(job, settings, props, reports):
@@ -359,12 +416,16 @@ def compute_job(job, settings, props, reports):
     if mesh_input.n_triangulated:
         reports.append(('INFO', messages.triangulation_message(
             obj.name, mesh_input.n_triangulated, settings.scheme)))
+    mesh_input = join_job(job, mesh_input, props, reports)
+    if mesh_input.sharp_edges is not None:
+        faceted = faceted_warning(len(mesh_input.positions), mesh_input.corner_verts,
+                                  mesh_input.face_offsets, mesh_input.sharp_edges)
+        if faceted:
+            reports.append(('WARNING', messages.object_message(obj.name, faceted)))
 
-    base_normals = blend_weights = None
-    if settings.normal_weighting == 'CUSTOM':
-        base_normals, had_custom = mesh_io.read_base_normals(mesh)
-        if not had_custom:
-            reports.append(('WARNING', messages.custom_normals_fallback_message(obj.name)))
+    settings, base_normals = base_normals_of(mesh, mesh_input, settings, obj.name, reports)
+    job.settings = settings
+    blend_weights = None
     if settings.blend_source == 'ATTRIBUTE':
         try:
             blend_weights = mesh_io.read_blend_weights(obj, mesh, props.blend_attribute)
@@ -414,6 +475,7 @@ def note_context(job, settings, reports, props=None):
             if len(obj.modifiers):
                 reports.append(('INFO', messages.modifiers_message(obj.name,
                                                                    len(obj.modifiers))))
+    settings = job.settings or settings
     if job.source.has_custom_normals and settings.normal_weighting != 'CUSTOM':
         reports.append(('INFO', messages.custom_normals_replaced_message(job.objects[0].name)))
 

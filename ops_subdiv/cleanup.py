@@ -330,7 +330,65 @@ def _close_pairs(p, tolerance):
 SEAM_ANGLE = 2.0
 
 
-def _same_normals(normals, new_cv, nxt, order, starts, group, lo, seam_angle):
+def _union(n, pairs):
+    """Per vertex, the smallest vertex it is joined to through ``pairs`` (transitively)."""
+    label = np.arange(n, dtype=INDEX)
+    if len(pairs) == 0:
+        return label
+    a, b = pairs[:, 0], pairs[:, 1]
+    while True:
+        before = label.copy()
+        np.minimum.at(label, a, label[b])
+        np.minimum.at(label, b, label[a])
+        label = label[label]
+        if np.array_equal(label, before):
+            return label
+
+
+@dataclass
+class _JoinedEdges:
+    """The half-edges of a mesh renumbered by ``label``, grouped by edge."""
+
+    lo: np.ndarray  # (C,) the renumbered smaller end of every half-edge
+    order: np.ndarray
+    starts: np.ndarray
+    group: np.ndarray  # (C,) the edge of every half-edge
+    seam: np.ndarray  # (G,) edges made of half-edges of different input edges
+    lo_of_group: np.ndarray  # (G,)
+    hi_of_group: np.ndarray  # (G,)
+
+    def copy_pairs(self, cv, nxt, label):
+        """Input vertex pairs to join: the ends of every half-edge on a seam with the
+        same ends of its seam's first half-edge."""
+        on = self.seam[self.group]
+        h = np.flatnonzero(on)
+        first = self.order[self.starts][self.group[h]]
+        pairs = []
+        # the input vertex at the smaller (renumbered) end, and at the other end
+        lo_in = np.where(label[cv] == self.lo, cv, cv[nxt])
+        hi_in = np.where(label[cv] == self.lo, cv[nxt], cv)
+        for ends in (lo_in, hi_in):
+            pairs.append(np.stack([ends[h], ends[first]], axis=1))
+        return np.concatenate(pairs)
+
+
+def _joined_edges(label, cv, nxt):
+    new_cv = label[cv]
+    m = max(int(label.max()) + 1 if label.size else 1, 1)
+    lo, hi = np.minimum(new_cv, new_cv[nxt]), np.maximum(new_cv, new_cv[nxt])
+    old_lo, old_hi = np.minimum(cv, cv[nxt]), np.maximum(cv, cv[nxt])
+    order, starts, group = group_sorted(lo * m + hi)
+    old_key = old_lo * max(label.size, 1) + old_hi
+    key_min = np.full(starts.size, np.iinfo(INDEX).max)
+    key_max = np.full(starts.size, np.iinfo(INDEX).min)
+    np.minimum.at(key_min, group, old_key)
+    np.maximum.at(key_max, group, old_key)
+    lo_g, hi_g = lo[order[starts]], hi[order[starts]]
+    seam = (key_min != key_max) & (lo_g != hi_g)
+    return _JoinedEdges(lo, order, starts, group, seam, lo_g, hi_g)
+
+
+def _same_normals(normals, new_cv, nxt, joined, seam_angle):
     """Per joined edge: whether every half-edge on it has, at each of the edge's
     two ends, a corner normal within ``seam_angle`` of the first half-edge's."""
     if normals.shape != (new_cv.size, 3):
@@ -339,13 +397,14 @@ def _same_normals(normals, new_cv, nxt, order, starts, group, lo, seam_angle):
     length = np.linalg.norm(normals, axis=1, keepdims=True)
     unit = np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
     corner = np.arange(new_cv.size, dtype=INDEX)
+    lo = joined.lo
     at_lo = np.where(new_cv == lo, corner, nxt)  # the half-edge's corner at each end
     at_hi = np.where(new_cv == lo, nxt, corner)
-    first = order[starts][group]  # the group's first half-edge, per half-edge
+    first = joined.order[joined.starts][joined.group]  # its edge's first half-edge
     cos = np.cos(np.radians(seam_angle))
-    worst = np.full(starts.size, np.inf)
+    worst = np.full(joined.starts.size, np.inf)
     for ends in (at_lo, at_hi):
-        np.minimum.at(worst, group, np.einsum("ij,ij->i", unit[ends], unit[ends[first]]))
+        np.minimum.at(worst, joined.group, np.einsum("ij,ij->i", unit[ends], unit[ends[first]]))
     return worst >= cos
 
 
@@ -359,8 +418,10 @@ def join_coincident(positions, corner_verts, face_offsets, tolerance=0.0, corner
     vertices first makes the pieces one surface again; the edges along which
     they were joined are returned as sharp edges (:func:`.pipeline.subdivide`'s
     ``sharp_edges``), so the normals stay split there and the result shades
-    as the input did.  Blender's modifier does not join them: this is an
-    option of ours.
+    as the input did.  Only copies along an edge that two pieces share are
+    joined: vertices that merely touch at a point (Suzanne's eyes on its
+    head, a bowtie of two separate quads) stay apart.  Blender's modifier
+    does not join them: this is an option of ours.
 
     Parameters
     ----------
@@ -396,40 +457,26 @@ def join_coincident(positions, corner_verts, face_offsets, tolerance=0.0, corner
     cv = np.ascontiguousarray(corner_verts, dtype=INDEX)
     fo = np.ascontiguousarray(face_offsets, dtype=INDEX)
     n = p.shape[0]
-    label = np.arange(n, dtype=INDEX)
-    pairs = _close_pairs(p, float(tolerance))
-    if pairs.size:
-        a, b = pairs[:, 0], pairs[:, 1]
-        while True:  # every group named by its smallest vertex
-            before = label.copy()
-            np.minimum.at(label, a, label[b])
-            np.minimum.at(label, b, label[a])
-            label = label[label]
-            if np.array_equal(label, before):
-                break
+    sizes = np.diff(fo)
+    nxt = np.arange(1, cv.size + 1, dtype=INDEX)
+    nxt[fo[1:][sizes > 0] - 1] = fo[:-1][sizes > 0]
+    # 1. every vertex with the vertices at its position; 2. of those, only the
+    # copies joined along an edge that two pieces share (vertices that merely
+    # touch, like Suzanne's eyes on its head, stay apart, as in Blender)
+    coincident = _union(n, _close_pairs(p, float(tolerance)))
+    edges = _joined_edges(coincident, cv, nxt)
+    label = _union(n, edges.copy_pairs(cv, nxt, coincident)) if edges.seam.any() else (
+        np.arange(n, dtype=INDEX))
     first = label == np.arange(n)
     new_index = np.cumsum(first) - 1
     vertex_map = new_index[label]
     new_cv = vertex_map[cv]
-    # joined edges: edges of the joined mesh whose half-edges came from
-    # different input edges (each piece's border met another piece's)
-    sizes = np.diff(fo)
-    nxt = np.arange(1, cv.size + 1, dtype=INDEX)
-    nxt[fo[1:][sizes > 0] - 1] = fo[:-1][sizes > 0]
-    m = max(int(first.sum()), 1)
-    lo, hi = np.minimum(new_cv, new_cv[nxt]), np.maximum(new_cv, new_cv[nxt])
-    old_lo, old_hi = np.minimum(cv, cv[nxt]), np.maximum(cv, cv[nxt])
-    order, starts, group = group_sorted(lo * m + hi)
-    old_key = old_lo * max(n, 1) + old_hi
-    key_min = np.full(starts.size, np.iinfo(INDEX).max)
-    key_max = np.full(starts.size, np.iinfo(INDEX).min)
-    np.minimum.at(key_min, group, old_key)
-    np.maximum.at(key_max, group, old_key)
-    seam = (key_min != key_max) & (lo[order[starts]] != hi[order[starts]])
+    joined = _joined_edges(vertex_map, cv, nxt)
+    seam = joined.seam
     if corner_normals is not None and seam.any():
         seam &= ~_same_normals(np.asarray(corner_normals, dtype=np.float64), new_cv, nxt,
-                               order, starts, group, lo, seam_angle)
-    sharp = np.stack([lo[order[starts]][seam], hi[order[starts]][seam]], axis=1)
+                               joined, seam_angle)
+    sharp = np.stack([joined.lo_of_group[seam], joined.hi_of_group[seam]], axis=1)
     return Joined(positions=p[first], corner_verts=new_cv, face_offsets=fo,
                   sharp_edges=sharp, vertex_map=vertex_map, kept=np.flatnonzero(first),
                   n_joined=int(n - first.sum()))

@@ -73,6 +73,24 @@ def test_the_joined_groups_keep_the_first_vertex_and_the_order_of_first_appearan
     assert j.sharp_edges.tolist() == [[1, 2]]
 
 
+def test_pieces_that_only_touch_at_a_point_are_not_joined():
+    # two separate quads whose corners meet at one position (no shared edge)
+    p = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+                  [1, 1, 0], [2, 1, 0], [2, 2, 0], [1, 2, 0]], float)
+    j = join_coincident(p, np.arange(8), np.array([0, 4, 8]))
+    assert j.n_joined == 0 and np.array_equal(j.vertex_map, np.arange(8))
+
+
+def test_a_point_contact_next_to_a_shared_edge_joins_only_the_edge():
+    # quads A and B share an edge (split), quad C touches B's far corner at a point
+    p = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+                  [1, 0, 0], [2, 0, 0], [2, 1, 0], [1, 1, 0],
+                  [2, 1, 0], [3, 1, 0], [3, 2, 0], [2, 2, 0]], float)
+    j = join_coincident(p, np.arange(12), np.array([0, 4, 8, 12]))
+    assert j.n_joined == 2 and j.vertex_map[4] == 1 and j.vertex_map[7] == 2
+    assert j.vertex_map[8] != j.vertex_map[6]  # the point contact stays apart
+
+
 def test_kept_names_the_first_input_vertex_of_every_joined_vertex():
     p, cv, fo = cube()
     sp, scv, sfo = split(p, cv, fo)
