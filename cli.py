@@ -248,22 +248,26 @@ def choose_objects(names, notes=None):
 RIG_TYPES = {'ARMATURE', 'EMPTY'}
 
 
-def rig_of(objects):
+def rig_of(objects, notes=None):
     """What the meshes hang from, to write with them into a glTF or FBX file.
 
     The armatures of their Armature modifiers (the skin), and their parents up the
     chain as long as they are armatures or empties (the glTF importer's node
     hierarchy), each with its own parents.  A mesh or other parent is not taken: a
     mesh file gets only the subdivided meshes.  In the order found, none twice.
+    One outside the view layer (an excluded collection) cannot be exported: it is
+    left out, and ``notes`` receives a text naming it.
     """
-    found = []
+    found, outside = [], []
     chosen = {obj.as_pointer() for obj in objects}
+    view_layer = bpy.context.view_layer
 
     def take(obj):
         while obj is not None and obj.type in RIG_TYPES:
             if obj.as_pointer() not in chosen:
                 chosen.add(obj.as_pointer())
-                found.append(obj)
+                in_layer = view_layer.objects.get(obj.name) is not None
+                (found if in_layer else outside).append(obj)
             obj = obj.parent
 
     for obj in objects:
@@ -271,6 +275,10 @@ def rig_of(objects):
         for modifier in obj.modifiers:
             if modifier.type == 'ARMATURE':
                 take(modifier.object)
+    if outside and notes is not None:
+        notes.append(f"not in the view layer '{view_layer.name}', so not written: "
+                     f"{', '.join(repr(obj.name) for obj in outside)} (the meshes are "
+                     f"written without it)")
     return found
 
 
@@ -577,10 +585,11 @@ def process(conversion, request, say):
     faces_in, faces_out = run.LAST_RUN.faces_in, run.LAST_RUN.faces_out
     subdivided = time.perf_counter()
     say(f"subdivided in {subdivided - start - read_time:.2f} s; writing {conversion.output}")
-    rig = rig_of(objects) if format_of(conversion.output).rigs else []
-    note = rig_note(rig)
-    if note is not None:
-        say(f"note: {note}")
+    rig_notes = []
+    rig = rig_of(objects, rig_notes) if format_of(conversion.output).rigs else []
+    for note in [rig_note(rig), *rig_notes]:
+        if note is not None:
+            say(f"note: {note}")
     write_output(conversion.output, objects, rig)
     end = time.perf_counter()
     say(f"written in {end - subdivided:.2f} s")

@@ -336,3 +336,38 @@ def test_following_the_deformation_into_a_blend_keeps_the_rig(cli, tmp_path):
     bpy.ops.wm.open_mainfile(filepath=str(out))
     body = bpy.data.objects["Body"]
     assert (body.parent.name, body.modifiers[0].type) == ("Rig", 'ARMATURE')
+
+
+# --- a rig the exporters would not see --------------------------------------------------
+
+def save_rig_with(path, change):
+    """Save the rig as a .blend after ``change(rig)`` (hide it, exclude its collection ...)."""
+    _, rig = build_rig()
+    change(rig)
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+
+
+def exclude_in_collection(rig):
+    collection = bpy.data.collections.new("Rigs")
+    bpy.context.scene.collection.children.link(collection)
+    for obj in (rig, rig.parent):
+        collection.objects.link(obj)
+        bpy.context.scene.collection.objects.unlink(obj)
+    bpy.context.view_layer.layer_collection.children["Rigs"].exclude = True
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")  # Blender's FBX add-on with numpy 2.5
+def test_a_hidden_armature_is_written(cli, tmp_path):
+    source, out = tmp_path / "rig.blend", tmp_path / "out.fbx"
+    save_rig_with(source, lambda rig: rig.hide_set(True))
+    assert cli.execute(["-q", "-o", str(out), str(source)]) == 0
+    assert read_back(out)["bones"] == sorted(name for name, _, _ in BONES)
+
+
+@pytest.mark.filterwarnings("ignore::DeprecationWarning")
+def test_an_armature_outside_the_view_layer_is_left_out_with_a_note(cli, capsys, tmp_path):
+    source, out = tmp_path / "rig.blend", tmp_path / "out.fbx"
+    save_rig_with(source, exclude_in_collection)
+    assert cli.execute(["-o", str(out), str(source)]) == 0
+    assert "not in the view layer 'ViewLayer', so not written: 'Rig'" in capsys.readouterr().err
+    assert read_back(out)["armatures"] == 0
