@@ -329,9 +329,12 @@ def remember(objects, cage, result_digest, signature=("", "")):
 
 
 def forget(props):
-    """Clear what an object's stored properties know about its cage and result."""
+    """Clear what an object's stored properties know about its cage and result
+    (and the last Live run's status, which told of that result)."""
     props.cage = None
     props.result_digest = props.result_topology = props.result_data = props.result_name = ""
+    if props.status:
+        props.status = ""
 
 
 def _other_holders(cage, objects):

@@ -11,7 +11,7 @@ from bpy.props import BoolProperty, EnumProperty
 
 import numpy as np
 
-from . import cage, run, visualize
+from . import cage, deform, run, visualize
 from .panels import draw_settings
 from .properties import SettingsMixin
 
@@ -137,13 +137,16 @@ class CageOperator:
         """Object Mode, and a selected object with a cage."""
         return poll_with_message(cls, cage_poll_problem(context))
 
-    def each_cage(self, context, action, done):
+    def each_cage(self, context, action, done, skip=None):
         """Call ``action(obj)`` once per cage of the selected objects, then report.
 
         Objects sharing a mesh share its cage: the first one handles it.
+        Objects for which ``skip(obj)`` is true are left out.
         """
         names = []
         for obj in cage_objects(context):
+            if skip is not None and skip(obj):
+                continue
             if cage.cage_of(obj) is not None:
                 action(obj)
                 names.append(repr(obj.name))
@@ -168,9 +171,24 @@ class OBJECT_OT_subdivision_shading_keep_result(CageOperator, bpy.types.Operator
     bl_idname = "object.subdivision_shading_keep_result"
     bl_label = "Keep Result"
 
+    @classmethod
+    def poll(cls, context):
+        """A cage operator's poll; not for objects that follow their deformation."""
+        problem = cage_poll_problem(context)
+        if problem is None and all(deform.is_deforming(obj) for obj in cage_objects(context)):
+            problem = ("The result follows the deformation and is made every frame: set "
+                       "Deform to Static and Apply to get a mesh to keep")
+        return poll_with_message(cls, problem)
+
     def execute(self, context):
-        """Release every selected object's cage."""
-        return self.each_cage(context, cage.keep_result, "Kept the subdivided mesh of")
+        """Release every selected object's cage (objects that follow their deformation
+        are left as they are, with a WARNING)."""
+        following = [obj.name for obj in cage_objects(context) if deform.is_deforming(obj)]
+        if following:
+            self.report({'WARNING'}, "Not kept (they follow their deformation; set Deform to "
+                                     f"Static and Apply first): {', '.join(following)}")
+        return self.each_cage(context, cage.keep_result, "Kept the subdivided mesh of",
+                              skip=deform.is_deforming)
 
 
 def edit_cage_poll_problem(context):

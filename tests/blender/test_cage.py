@@ -276,6 +276,16 @@ def test_live_success_clears_the_error_status(addon):
     assert settings.status.startswith("Subdivision Shading:")
 
 
+def test_restore_cage_clears_the_live_status_of_the_result(addon):
+    obj = add_cube()
+    settings = obj.subdivision_shading
+    settings.live = True
+    settings.levels = 1
+    assert settings.status.startswith("Subdivision Shading:")
+    bpy.ops.object.subdivision_shading_restore_cage()
+    assert settings.status == ""
+
+
 # --- re-runs rewrite only what changed (run.reusable) ---------------------------
 
 def reuse_in_run(**props):

@@ -429,3 +429,23 @@ def test_a_modifier_that_changes_the_vertex_count_shows_the_rest_result_with_a_m
     obj.modifiers.remove(obj.modifiers["Decimate"])
     assert deform.problem(obj) is None
     assert_follows(obj, levels=2)
+
+
+# --- Keep Result on a following object ---------------------------------------------------
+
+def test_keep_result_is_greyed_out_on_an_object_that_follows(addon):
+    obj = add_rigged_cylinder()
+    run(levels=1, deform_mode='FOLLOW')
+    assert not bpy.ops.object.subdivision_shading_keep_result.poll()
+
+
+def test_keep_result_leaves_a_following_object_as_it_is(addon):
+    following = add_rigged_cylinder()
+    run(levels=1, deform_mode='FOLLOW')
+    static = add_cube("Static")
+    run(levels=1)
+    select_only(static, following)
+    bpy.ops.object.subdivision_shading_keep_result()
+    assert static.subdivision_shading.cage is None  # kept
+    assert following.subdivision_shading.cage == following.data  # still follows
+    assert [m.type for m in following.modifiers][-1] == 'NODES'
