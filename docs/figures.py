@@ -245,6 +245,42 @@ def fig_hard_surface():
     return [row]
 
 
+def split_character(name, material, **settings):
+    """The Kenney character as its glTF file stores it: 6 parts, each split into pieces
+    along its hard edges and UV seams (1038 vertices for 550 triangles); one object."""
+    before = set(bpy.data.objects)
+    bpy.ops.import_scene.gltf(filepath=os.path.join(S.MESHES, "kenney_character.glb"))
+    parts = [o for o in set(bpy.data.objects) - before if o.type == 'MESH']
+    bpy.ops.object.select_all(action='DESELECT')
+    for part in parts:
+        part.select_set(True)
+    bpy.context.view_layer.objects.active = parts[0]
+    bpy.ops.object.parent_clear(type='CLEAR_KEEP_TRANSFORM')
+    bpy.ops.object.transform_apply(location=True, rotation=True, scale=True)
+    bpy.ops.object.join()
+    obj = bpy.context.object
+    for other in set(bpy.data.objects) - before - {obj}:
+        bpy.data.objects.remove(other)
+    obj.name = name
+    obj.data.materials.clear()
+    obj.data.materials.append(material)
+    S.normalize_object(obj, 2.2)
+    if settings:
+        S.subdivision_shading(obj, **settings)
+    return obj
+
+
+def fig_split_import():
+    """A glTF import split along its hard edges: each piece alone, and joined first."""
+    mat, cam = character_scene()
+    coarse = split_character("split_coarse", mat)
+    apart = split_character("split_apart", mat, levels=2, join_split_vertices=False)
+    joined = split_character("split_joined", mat, levels=2)
+    return [render_row(cam, [(coarse, "glTF import (split)"),
+                             (apart, "Join Split Vertices off"),
+                             (joined, "Join Split Vertices on")])]
+
+
 FIGURES = {
     "fig1": ("fig1_loop_butterfly.png", fig1_character),
     "fig2": ("fig2_cylinder.png", fig2_cylinder),
@@ -255,6 +291,7 @@ FIGURES = {
     "fig8": ("fig8_flat_geometry.png", fig8_flat),
     "reflection": ("reflection_lines.png", fig_reflection_lines),
     "hard": ("hard_surface.png", fig_hard_surface),
+    "split": ("split_import.png", fig_split_import),
 }
 
 
