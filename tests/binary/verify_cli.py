@@ -14,6 +14,10 @@ written in README.md):
   ex_loop    the one-process-per-file loop (-q -o out/)
   ex_recipe  the operator recipe: scene.blend -> scene_shaded.blend
   ex_error   one good input and a broken one: the good one written
+  ex_rig     made here: the skinned, animated tube of tests/blender/rig_scene.py written
+             as .glb, .fbx and .blend, each run through `blender -b -c subdivision_shading`
+             (this binary, the same user resources) and read back: armature, bones,
+             vertex groups, Armature modifier, parent, action, and the skin moving it
 
 Face counts are exact: Catmull-Clark at level 2 gives 4 quads per input corner,
 Loop at level 2 gives 16 triangles per triangle of the input (an n-gon is n - 2
@@ -24,9 +28,14 @@ import glob
 import json
 import os
 import struct
+import subprocess
 import sys
 
 import bpy
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                                "blender"))
+import rig_scene  # noqa: E402  (bpy and numpy only)
 
 CLI = sys.argv[sys.argv.index("--") + 1]
 VERSION = bpy.app.version_string
@@ -200,6 +209,45 @@ result(not os.path.exists(p("ex_error", "out", "broken.obj")),
        "exit-code-1 example: nothing written for the broken input")
 result(not glob.glob(p("ex_error", "usage_out", "*")),
        "exit-code-2 examples: nothing written", glob.glob(p("ex_error", "usage_out", "*")))
+
+# --- ex_rig: the command keeps rigs (glTF, FBX, .blend) --------------------------------
+os.makedirs(p("ex_rig"), exist_ok=True)
+RIG_BONES = sorted(name for name, _, _ in rig_scene.BONES)
+for ext in (".glb", ".fbx", ".blend"):
+    source, target = p("ex_rig", "rig" + ext), p("ex_rig", "out" + ext)
+    bpy.ops.wm.read_homefile(use_empty=True)
+    rig_scene.write_rig(source)
+    proc = subprocess.run([bpy.app.binary_path, "-b", "-c", "subdivision_shading", "-q",
+                          "-o", target, source], capture_output=True, text=True, timeout=600)
+    name = f"rig {ext}"
+    result(proc.returncode == 0 and os.path.isfile(target),
+           f"{name}: `-c subdivision_shading -o out{ext} rig{ext}` exit 0, written",
+           f"exit {proc.returncode}: {proc.stderr[-300:]}")
+    if proc.returncode != 0 or not os.path.isfile(target):
+        continue
+    try:
+        got = rig_scene.read_back(target)
+    except Exception as error:  # a failed read is a failed check, not a stop
+        result(False, f"{name}: read back", f"{type(error).__name__}: {error}")
+        continue
+    corners = 4 * rig_scene.CAGE_FACES if ext != ".glb" else 6 * rig_scene.CAGE_FACES
+    faces = rig_scene.CC2_FACES_PER_CORNER * corners * (2 if ext == ".glb" else 1)
+    result(got["faces"] == faces, f"{name}: the subdivided mesh ({faces} faces)", got["faces"])
+    result(got["armatures"] == 1 and got["bones"] == RIG_BONES,
+           f"{name}: one armature with the bones {RIG_BONES}", (got["armatures"], got["bones"]))
+    result(sorted(got["groups"]) == RIG_BONES and min(got["groups"].values(), default=0) > 0
+           and got["worst_weight_sum"] < 1e-3,
+           f"{name}: vertex groups with weights (summing to 1)",
+           (got["groups"], got["worst_weight_sum"]))
+    result(got["parent"] == "Rig" and ["ARMATURE", "Rig"] in [list(m) for m in got["modifiers"]]
+           and got["rig_parent"] == "Character",
+           f"{name}: parented and skinned to Rig, under the empty Character",
+           (got["parent"], got["modifiers"], got["rig_parent"]))
+    result(got["action"] and got["keyframes"] >= 2 and got["moved_by_action"] > 0.8,
+           f"{name}: an action whose keyframes bend the subdivided mesh",
+           (got["keyframes"], got["frame_range"], got["moved_by_action"]))
+    result(got["moved_by_pose"] > 0.8, f"{name}: posing the armature moves the subdivided mesh",
+           got["moved_by_pose"])
 
 sys.stdout.flush()
 sys.exit(1 if failed else 0)
