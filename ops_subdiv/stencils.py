@@ -11,34 +11,57 @@ The entries are kept in the order the schemes produce them (rows grouped by
 rule, mostly ascending), and a row may hold the same column more than once:
 applying the table sums per row with :func:`numpy.bincount`, which needs no
 sorting, so building a level costs only the concatenation of its rule groups.
+
+A large table is applied by several threads (:mod:`.threads`), each summing
+the rows of one block.  For that its entries are laid out block after block
+(:func:`table_from_pieces`), each row's entries keeping their order: a row's
+sum is then formed by the same operations in the same order as in one
+thread, and the result is bit-identical whatever the thread count.
 """
 
 import threading
 
 import numpy as np
 
+from . import threads
 from .topology import INDEX
+
+#: The least entries per thread for threads to pay in :meth:`StencilTable.apply`:
+#: below it a table is applied in one thread.  Measured on a 2-core machine
+#: (``benchmarks/probe_gil.py --apply``): two threads break even near 60k entries
+#: of an (n, 3) apply, and win 1.3x at 250k, 1.6x from 1M.
+MIN_ENTRIES_PER_THREAD = 100_000
+
+#: Every this many entries, one row is sampled to place the row blocks'
+#: boundaries so that the blocks hold about as many entries (a prime, so that no
+#: rule group's period aliases with it).
+_SAMPLE_STRIDE = 61
 
 _scratch = threading.local()
 
 
-def scratch(size):
-    """A float64 work array of ``size`` entries, reused from call to call.
+def scratch(size, dtype=np.float64):
+    """A work array of ``size`` entries, reused from call to call.
 
     Applying a table needs one temporary as long as the table; on a large
     mesh, allocating (and first touching) a fresh one per column and level
-    costs about as much as the multiplication it holds.  The array grows as needed and is kept (per thread) until
-    :func:`release_scratch`.  Its contents are garbage.
+    costs about as much as the multiplication it holds.  The array grows as
+    needed and is kept (per thread and dtype: float64 values, or INDEX rows)
+    until :func:`release_scratch`.  Its contents are garbage.
     """
-    buffer = getattr(_scratch, "buffer", None)
+    name = "buffer" if dtype == np.float64 else "buffer_" + np.dtype(dtype).str
+    buffer = getattr(_scratch, name, None)
     if buffer is None or buffer.size < size:
-        buffer = _scratch.buffer = np.empty(max(size, 1))
+        buffer = np.empty(max(size, 1), dtype=dtype)
+        setattr(_scratch, name, buffer)
     return buffer[:size]
 
 
 def release_scratch():
-    """Free the work array of :func:`scratch` (e.g. after a run)."""
-    _scratch.buffer = None
+    """Free the work arrays of :func:`scratch` in this thread (e.g. after a run).
+    The pool's threads keep theirs until they end."""
+    for name in list(vars(_scratch)):
+        setattr(_scratch, name, None)
 
 
 def row_sums(rows, values, n_rows):
@@ -75,13 +98,17 @@ class StencilTable:
     n_rows, n_cols : int
     """
 
-    __slots__ = ("rows", "cols", "weights", "n_rows", "n_cols")
+    __slots__ = ("rows", "cols", "weights", "n_rows", "n_cols", "blocks")
 
-    def __init__(self, rows, cols, weights, n_rows, n_cols):
+    def __init__(self, rows, cols, weights, n_rows, n_cols, blocks=None):
         self.rows = np.ascontiguousarray(rows, dtype=INDEX)
         self.cols = np.ascontiguousarray(cols, dtype=INDEX)
         self.weights = np.ascontiguousarray(weights, dtype=np.float64)
         self.n_rows, self.n_cols = int(n_rows), int(n_cols)
+        #: None, or ``(row_bounds, entry_bounds)``: the entries of rows
+        #: ``row_bounds[i]:row_bounds[i + 1]`` are entries
+        #: ``entry_bounds[i]:entry_bounds[i + 1]`` (:func:`table_from_pieces`)
+        self.blocks = blocks
 
     @property
     def nnz(self):
@@ -105,6 +132,9 @@ class StencilTable:
         values = np.asarray(values, dtype=np.float64)
         if values.shape[0] != self.n_cols:
             raise ValueError(f"expected {self.n_cols} values, got {values.shape[0]}")
+        parts = threads.threads_for(self.nnz, MIN_ENTRIES_PER_THREAD)
+        if parts > 1:
+            return self._apply_blocks(values, parts)
         if values.ndim == 1:
             return row_sums(self.rows, values[self.cols] * self.weights, self.n_rows)
         out = np.empty((values.shape[1], self.n_rows))
@@ -115,6 +145,44 @@ class StencilTable:
             gathered *= self.weights
             out[k] = np.bincount(self.rows, weights=gathered, minlength=self.n_rows)
         return out.T
+
+    def _apply_blocks(self, values, parts):
+        """:meth:`apply` by ``parts`` threads, one block of rows each.
+
+        Each block gathers, weighs and sums its own entries exactly as the
+        one-thread path does all of them (``take``, ``*=``, ``bincount`` from
+        zero, in the entries' order), so every row's sum is bit-identical.
+        """
+        if self.blocks is None or len(self.blocks[0]) - 1 != parts:
+            self._lay_out(parts)
+        rows, cols, weights = self.rows, self.cols, self.weights
+        row_bounds, entry_bounds = self.blocks
+        columns = [values] if values.ndim == 1 else [
+            np.ascontiguousarray(values[:, k]) for k in range(values.shape[1])]
+        out = np.empty((len(columns), self.n_rows))
+
+        def block(i):
+            r0, r1 = row_bounds[i], row_bounds[i + 1]
+            e0, e1 = entry_bounds[i], entry_bounds[i + 1]
+            local = np.subtract(rows[e0:e1], r0, out=scratch(e1 - e0, INDEX))
+            gathered = scratch(e1 - e0)
+            for k, column in enumerate(columns):
+                if values.ndim == 1:  # as values[cols] * weights
+                    np.multiply(column[cols[e0:e1]], weights[e0:e1], out=gathered)
+                else:
+                    np.take(column, cols[e0:e1], out=gathered, mode="clip")
+                    gathered *= weights[e0:e1]
+                out[k, r0:r1] = np.bincount(local, weights=gathered, minlength=r1 - r0)
+
+        threads.run(block, range(parts))
+        return out[0] if values.ndim == 1 else out.T
+
+    def _lay_out(self, parts):
+        """Lay the entries out in ``parts`` row blocks (see :func:`table_from_pieces`)."""
+        laid = table_from_pieces([self.rows], [self.cols], [self.weights], self.n_rows,
+                                 self.n_cols, parts)
+        self.rows, self.cols, self.weights, self.blocks = (
+            laid.rows, laid.cols, laid.weights, laid.blocks)
 
     def row(self, r):
         """Columns and weights of one row, as a dict ``{column: weight}``
@@ -160,9 +228,101 @@ class StencilBuilder:
         self._weights.append(weights)
 
     def build(self):
-        """The collected entries as a :class:`StencilTable`."""
+        """The collected entries as a :class:`StencilTable` (laid out in row
+        blocks when it is large enough for threads: :func:`table_from_pieces`)."""
         if not self._rows:
             empty = np.zeros(0, dtype=INDEX)
             return StencilTable(empty, empty, np.zeros(0), self.n_rows, self.n_cols)
-        return StencilTable(np.concatenate(self._rows), np.concatenate(self._cols),
-                            np.concatenate(self._weights), self.n_rows, self.n_cols)
+        return table_from_pieces(self._rows, self._cols, self._weights, self.n_rows,
+                                 self.n_cols)
+
+
+def table_from_pieces(rows, cols, weights, n_rows, n_cols, parts=None):
+    """A :class:`StencilTable` of the concatenated entries, laid out in row blocks.
+
+    The entries of the first block of rows come first, then those of the
+    second, and so on; inside a block they keep their order in the
+    concatenation, so every row's entries are in the same order as there.
+    The blocks hold about as many entries each (their row boundaries are
+    placed on a sample of the rows).  The layout is made by the pool
+    (:mod:`.threads`): every stretch of entries labels its own with their
+    block, then moves them to their place, in place of the plain
+    concatenation.
+
+    Parameters
+    ----------
+    rows, cols : list of (m_i,) int
+    weights : list of (m_i,) float
+        The pieces (e.g. a builder's rule groups); a piece of weights may be
+        a broadcast view.
+    n_rows, n_cols : int
+    parts : int, optional
+        Blocks; by default as many as threads pay for
+        (:func:`.threads.threads_for`).  1: the plain concatenation.
+
+    Returns
+    -------
+    StencilTable
+        With :attr:`StencilTable.blocks` set when ``parts`` > 1.
+    """
+    nnz = sum(r.size for r in rows)
+    if parts is None:
+        parts = threads.threads_for(nnz, MIN_ENTRIES_PER_THREAD)
+    if parts <= 1:
+        return StencilTable(np.concatenate(rows), np.concatenate(cols),
+                            np.concatenate(weights), n_rows, n_cols)
+    inner = _inner_row_bounds(rows, n_rows, parts)
+    label = np.uint8 if parts <= 256 else np.uint16
+    size = -(-nnz // parts)  # stretches of entries, each in one piece
+    stretches = [(i, a, min(a + size, r.size)) for i, r in enumerate(rows)
+                 for a in range(0, r.size, size)]
+
+    def labelled(stretch):
+        i, a, b = stretch
+        if parts == 2:  # one comparison, no search
+            block = np.greater_equal(rows[i][a:b], inner[0]).view(np.uint8)
+        else:
+            block = np.searchsorted(inner, rows[i][a:b], side="right").astype(label)
+        return block, np.bincount(block, minlength=parts)
+
+    labels = threads.run(labelled, stretches)
+    counts = np.array([c for _, c in labels], dtype=INDEX).reshape(len(stretches), parts)
+    entry_bounds = np.concatenate(([0], np.cumsum(counts.sum(axis=0))))
+    starts = entry_bounds[:-1] + np.cumsum(counts, axis=0) - counts  # (stretch, block)
+    out_rows = np.empty(nnz, dtype=INDEX)
+    out_cols = np.empty(nnz, dtype=INDEX)
+    out_weights = np.empty(nnz)
+
+    def move(j):
+        i, a, b = stretches[j]
+        w = np.broadcast_to(weights[i], rows[i].shape)
+        order = np.argsort(labels[j][0], kind="stable")  # by block, keeping the order
+        at = 0
+        for p in range(parts):
+            n = int(counts[j, p])
+            if n == 0:
+                continue
+            pick, to = order[at:at + n], slice(int(starts[j, p]), int(starts[j, p]) + n)
+            np.take(rows[i][a:b], pick, out=out_rows[to], mode="clip")  # picks are valid
+            np.take(cols[i][a:b], pick, out=out_cols[to], mode="clip")
+            if w.ndim and w.strides[0] == 0:  # one weight for the whole piece
+                out_weights[to] = w[0]
+            else:
+                np.take(w[a:b], pick, out=out_weights[to], mode="clip")
+            at += n
+        labels[j] = None  # free the stretch's labels
+
+    threads.run(move, range(len(stretches)))
+    row_bounds = [0, *inner.tolist(), int(n_rows)]
+    return StencilTable(out_rows, out_cols, out_weights, n_rows, n_cols,
+                        blocks=(row_bounds, entry_bounds.tolist()))
+
+
+def _inner_row_bounds(rows, n_rows, parts):
+    """The ``parts - 1`` row boundaries between blocks of about equal entries
+    (ascending; equal boundaries leave a block empty)."""
+    sample = np.concatenate([r[::_SAMPLE_STRIDE] for r in rows])
+    if sample.size < parts:
+        return np.array(threads.even_bounds(n_rows, parts)[1:-1], dtype=INDEX)
+    kth = [sample.size * p // parts for p in range(1, parts)]
+    return np.partition(sample, kth)[kth].astype(INDEX)

@@ -1,0 +1,176 @@
+"""One shared thread pool for the engine's independent work (numpy and stdlib only).
+
+numpy releases the GIL inside its large kernels (fancy indexing, ``take``,
+``bincount`` with weights, ufunc arithmetic, sorting: measured by
+``benchmarks/probe_gil.py``), so plain Python threads run them side by side on
+several cores, with no compiled code.  The engine uses them for the row blocks
+of one stencil table (:meth:`.stencils.StencilTable.apply`).  Each block is
+worked out by the same operations, in the same order, as in one thread, so the
+results are bit-identical whatever the thread count.
+
+:func:`max_threads` is the number of threads a step may use, by default every
+core (``os.cpu_count()``); :func:`set_max_threads` caps it (the add-on's
+"Threads" preference).  Work started from inside a pool thread runs in that
+thread, one block after another: a pool thread never waits for the pool, so
+nothing can deadlock.
+"""
+
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
+
+_lock = threading.Lock()
+_state = {"max": None, "pool": None, "size": 0}
+_local = threading.local()
+
+
+def cpu_count():
+    """int: the cores of this machine (at least 1)."""
+    return os.cpu_count() or 1
+
+
+def max_threads():
+    """int: how many threads a step may use (:func:`set_max_threads`; by default
+    every core)."""
+    n = _state["max"]
+    return cpu_count() if n is None else n
+
+
+def set_max_threads(n):
+    """Cap the threads the engine uses.
+
+    Parameters
+    ----------
+    n : int or None
+        1 works in the calling thread alone; 0 or None: every core
+        (``os.cpu_count()``).  More than the cores is allowed (the tests use it).
+
+    Raises
+    ------
+    ValueError
+        For a negative ``n``.
+    """
+    if n is not None and int(n) < 0:
+        raise ValueError(f"the thread count must be 0 (every core) or more; got {n}")
+    with _lock:
+        _state["max"] = None if not n else int(n)
+
+
+def in_pool_thread():
+    """bool: whether the calling thread is one of the pool's."""
+    return getattr(_local, "worker", False)
+
+
+def _mark_worker():
+    _local.worker = True
+
+
+def pool():
+    """The shared :class:`~concurrent.futures.ThreadPoolExecutor`, of
+    :func:`max_threads` workers (made anew when the count changed)."""
+    size = max_threads()
+    with _lock:
+        if _state["pool"] is None or _state["size"] != size:
+            old = _state["pool"]
+            _state["pool"] = ThreadPoolExecutor(
+                max_workers=size, thread_name_prefix="subdivision_shading",
+                initializer=_mark_worker)
+            _state["size"] = size
+            if old is not None:
+                old.shutdown(wait=False)  # its running work finishes; its threads then end
+        return _state["pool"]
+
+
+def threads_for(work, grain):
+    """How many threads pay for ``work`` units, each thread needing ``grain`` of them.
+
+    Parameters
+    ----------
+    work : int
+        E.g. a table's entries.
+    grain : int
+        The least work per thread for threads to pay (measured:
+        :data:`.stencils.MIN_ENTRIES_PER_THREAD`).
+
+    Returns
+    -------
+    int
+        1 to :func:`max_threads`; 1 inside a pool thread.
+    """
+    if in_pool_thread():
+        return 1
+    return max(1, min(max_threads(), int(work) // max(1, int(grain))))
+
+
+def run(fn, items):
+    """``[fn(item) for item in items]``, the calls side by side on the pool.
+
+    One item, :func:`max_threads` of 1, or a call from inside a pool thread:
+    the calls run here, in order.  The first exception raised by a call is
+    raised here, after every call has ended.
+
+    Parameters
+    ----------
+    fn : callable
+    items : sequence
+
+    Returns
+    -------
+    list
+        The results, in the order of ``items``.
+    """
+    items = list(items)
+    if len(items) <= 1 or max_threads() == 1 or in_pool_thread():
+        return [fn(item) for item in items]
+    futures = [pool().submit(fn, item) for item in items[1:]]
+    results = []
+    error = None
+    _local.worker = True  # the calling thread takes a share too, as a pool thread would
+    try:
+        results.append(fn(items[0]))
+    except BaseException as e:  # noqa: BLE001 - raised below, after the others
+        error = e
+    finally:
+        _local.worker = False
+    for f in futures:
+        try:
+            results.append(f.result())
+        except BaseException as e:  # noqa: BLE001
+            error = error or e
+    if error is not None:
+        raise error
+    return results
+
+
+def run_blocks(fn, bounds):
+    """``fn(start, stop)`` for every block ``bounds[i]:bounds[i + 1]``, side by side.
+
+    Parameters
+    ----------
+    fn : callable
+        Called with each block's ``(start, stop)``.
+    bounds : sequence of int
+        Ascending block boundaries, the first block starting at ``bounds[0]``.
+
+    Returns
+    -------
+    list
+        ``fn``'s results, block by block.
+    """
+    return run(lambda block: fn(*block), list(zip(bounds[:-1], bounds[1:])))
+
+
+def even_bounds(n, parts):
+    """Boundaries of ``parts`` blocks of ``range(n)`` as even as can be.
+
+    Returns
+    -------
+    list of int
+        ``parts + 1`` ascending values from 0 to ``n``.
+    """
+    parts = max(1, int(parts))
+    return [n * i // parts for i in range(parts + 1)]
+
+
+__all__ = ["max_threads", "set_max_threads", "cpu_count", "pool", "run", "run_blocks",
+           "threads_for", "even_bounds", "in_pool_thread"]
