@@ -31,7 +31,8 @@ def cylinder_mesh(name="Cylinder", segments=24, rings=16, radius=0.5, height=4.0
     faces = [(j * segments + i, j * segments + (i + 1) % segments,
               (j + 1) * segments + (i + 1) % segments, (j + 1) * segments + i)
              for j in range(rings) for i in range(segments)]
-    faces += [tuple(reversed(range(segments))), tuple(rings * segments + i for i in range(segments))]
+    faces += [tuple(reversed(range(segments))),
+              tuple(rings * segments + i for i in range(segments))]
     mesh = bpy.data.meshes.new(name)
     mesh.from_pydata(verts, [], faces)
     mesh.update()

@@ -1,4 +1,4 @@
-"""The deforming result (deform_mode 'FOLLOW') against Blender's own stack: docs/images/deform_*.png.
+"""The deforming result (deform_mode FOLLOW) against Blender's own stack: docs/images/deform_*.png.
 
 A capped cylinder with a two-bone armature (docs/_rig.py), Catmull-Clark level 2,
 its upper bone bent 90 degrees:
@@ -23,7 +23,6 @@ normals in tangent space)::
 """
 
 import argparse
-import math
 import os
 import sys
 import time
@@ -79,7 +78,8 @@ def blenders_stack(name, material, bend):
 
 def angle_object(name, obj, angles):
     """A copy of ``obj``'s evaluated mesh, coloured by the per-corner ``angles`` (deg)."""
-    mesh = bpy.data.meshes.new_from_object(obj.evaluated_get(bpy.context.evaluated_depsgraph_get()))
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    mesh = bpy.data.meshes.new_from_object(obj.evaluated_get(depsgraph))
     mesh.name = name
     visualize = S.addon_module().visualize
     colours = visualize.srgb_to_linear(visualize.colormap(angles, ANGLE_RED))

@@ -27,6 +27,9 @@ import bpy
 import numpy as np
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "docs"))
+import _rig  # noqa: E402  (the rigged cylinder and its ideal)
+
 FRAMES = (1, 2, 3)
 
 CHECK = """
@@ -45,59 +48,6 @@ for i, frame in enumerate({frames}):
 """
 
 
-def cylinder(segments=24, rings=16, radius=0.5, height=4.0):
-    verts = [(radius * math.cos(2 * math.pi * i / segments),
-              radius * math.sin(2 * math.pi * i / segments), height * j / rings)
-             for j in range(rings + 1) for i in range(segments)]
-    faces = [(j * segments + i, j * segments + (i + 1) % segments,
-              (j + 1) * segments + (i + 1) % segments, (j + 1) * segments + i)
-             for j in range(rings) for i in range(segments)]
-    faces += [tuple(reversed(range(segments))), tuple(rings * segments + i for i in range(segments))]
-    mesh = bpy.data.meshes.new("Cylinder")
-    mesh.from_pydata(verts, [], faces)
-    obj = bpy.data.objects.new("Cylinder", mesh)
-    bpy.context.collection.objects.link(obj)
-    armature = bpy.data.armatures.new("Rig")
-    rig = bpy.data.objects.new("Rig", armature)
-    bpy.context.collection.objects.link(rig)
-    bpy.context.view_layer.objects.active = rig
-    bpy.ops.object.mode_set(mode='EDIT')
-    lower = armature.edit_bones.new("lower")
-    lower.head, lower.tail = (0, 0, 0), (0, 0, height / 2)
-    upper = armature.edit_bones.new("upper")
-    upper.head, upper.tail = (0, 0, height / 2), (0, 0, height)
-    upper.parent, upper.use_connect = lower, True
-    bpy.ops.object.mode_set(mode='OBJECT')
-    share = np.clip((np.array([v[2] for v in verts]) - height / 2) / (0.3 * height) + 0.5, 0, 1)
-    below, above = obj.vertex_groups.new(name="lower"), obj.vertex_groups.new(name="upper")
-    for i, w in enumerate(share):
-        if w < 1:
-            below.add([i], float(1 - w), 'REPLACE')
-        if w > 0:
-            above.add([i], float(w), 'REPLACE')
-    obj.modifiers.new("Armature", 'ARMATURE').object = rig
-    bone = rig.pose.bones["upper"]
-    bone.rotation_mode = 'XYZ'
-    for frame, angle in zip(FRAMES, (0.0, 45.0, 90.0)):
-        bone.rotation_euler = (math.radians(angle), 0, 0)
-        bone.keyframe_insert("rotation_euler", frame=frame)
-    return obj
-
-
-def select_only(obj):
-    bpy.context.view_layer.update()
-    for other in bpy.context.view_layer.objects:
-        other.select_set(other == obj)
-    bpy.context.view_layer.objects.active = obj
-
-
-def corner_normals(obj):
-    mesh = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
-    n = np.empty(len(mesh.loops) * 3, np.float32)
-    mesh.corner_normals.foreach_get("vector", n)
-    return n.reshape(-1, 3)
-
-
 def make(out):
     folder = tempfile.mkdtemp(prefix="subdivision_shading_render_")
     os.symlink(ROOT, os.path.join(folder, "subdivision_shading"))
@@ -106,23 +56,13 @@ def make(out):
     from subdivision_shading import deform
     bpy.ops.wm.read_factory_settings(use_empty=True)
     subdivision_shading.register()
-    obj = cylinder()
-    select_only(obj)
+    obj = _rig.add_rigged_cylinder(keyframes=dict(zip(FRAMES, (0.0, 45.0, 90.0))))
     bpy.ops.object.subdivision_shading(levels=2, deform_mode='FOLLOW')
+    assert deform.modifier_of(obj) is not None
     ideals = []
     for frame in FRAMES:
         bpy.context.scene.frame_set(frame)
-        modifier = deform.modifier_of(obj)
-        modifier.show_viewport = False
-        deformed = bpy.data.meshes.new_from_object(
-            obj.evaluated_get(bpy.context.evaluated_depsgraph_get()))
-        modifier.show_viewport = True
-        copy = bpy.data.objects.new("Ideal", deformed)
-        bpy.context.collection.objects.link(copy)
-        select_only(copy)
-        bpy.ops.object.subdivision_shading(levels=2, deform_mode='STATIC')
-        ideals.append(corner_normals(copy))
-        bpy.data.objects.remove(copy)
+        ideals.append(_rig.ideal(obj, levels=2)[1])  # corner normals
     np.save(os.path.join(out, "ideal.npy"), np.array(ideals))
     scene = bpy.context.scene
     scene.render.engine = 'CYCLES'  # on the CPU: a render farm's node may have no GPU
