@@ -274,7 +274,10 @@ inputs:
 outputs:
   written to a temporary file next to the target, checked, then renamed over
   it: a failed write keeps the old file. An input is never its own output
-  (--save writes a .blend back in place).
+  (--save writes a .blend back in place). A .blend output is the whole file;
+  .gltf/.glb/.fbx get the subdivided meshes with the armatures and empties
+  they hang from (skins, vertex groups, actions); .obj/.ply/.stl the meshes
+  alone, as they are posed at the current frame.
 
 exit codes:
   0 everything written, 1 an input failed (the others are still written),

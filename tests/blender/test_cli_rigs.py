@@ -1,4 +1,4 @@
-"""The command keeps rigs: a skinned, animated character through ``blender -c subdivision_shading``.
+"""The command keeps rigs: a skinned, animated character through the command.
 
 A tube of 32 quads skinned to a two-bone armature (vertex groups ``Lower`` and
 ``Upper``, an Armature modifier, parented to the armature), the armature under
@@ -17,7 +17,8 @@ import bpy  # before numpy
 
 import pytest
 
-from rig_scene import BONES, CAGE_FACES, CC2_FACES_PER_CORNER, build_rig, read_back, write_rig
+from rig_scene import (BONES, CAGE_FACES, CC2_FACES_PER_CORNER, FRAMES, build_rig, read_back,
+                       write_rig)
 from test_cli import error_lines, n_faces, run_in_child
 
 
@@ -210,3 +211,38 @@ def test_an_armature_outside_the_view_layer_is_left_out_with_a_note(cli, capsys,
     assert cli.execute(["-o", str(out), str(source)]) == 0
     assert "not in the view layer 'ViewLayer', so not written: 'Rig'" in capsys.readouterr().err
     assert read_back(out)["armatures"] == 0
+
+
+# --- what is written with the meshes (cli.rig_of) ----------------------------------------
+
+def test_two_meshes_on_one_armature_take_it_once(cli):
+    body, rig = build_rig()
+    other = body.copy()
+    bpy.context.scene.collection.objects.link(other)
+    assert [obj.name for obj in cli.rig_of([body, other])] == ["Rig", "Character"]
+
+
+def test_a_mesh_parent_is_not_taken_with_its_child(cli):
+    body, _ = build_rig()
+    child = bpy.data.objects.new("Child", body.data.copy())
+    bpy.context.scene.collection.objects.link(child)
+    child.parent = body
+    assert cli.rig_of([child]) == []
+
+
+def test_an_armature_modifier_without_an_object_takes_nothing(cli):
+    body, rig = build_rig()
+    body.parent = None
+    body.modifiers[0].object = None
+    assert cli.rig_of([body]) == []
+
+
+def test_obj_gets_the_mesh_posed_at_the_current_frame(cli, tmp_path):
+    from objfile import read_obj
+    source, out = tmp_path / "rig.blend", tmp_path / "out.obj"
+    save_rig_with(source, lambda rig: bpy.context.scene.frame_set(FRAMES[1]))
+    assert cli.execute(["-q", "-o", str(out), str(source)]) == 0
+    top = read_obj(str(out))[0][:, 1].max()  # OBJ is Y-up: Blender's z
+    # straight, the top ring stays at z = 2; bent by BEND at the joint (z = 1) it comes
+    # down to 1 + cos(BEND) + RADIUS sin(BEND) = 1.64
+    assert top < 1.8
