@@ -1,7 +1,10 @@
-"""Add-on preferences: the output-size limit that keeps a run from exhausting memory."""
+"""Add-on preferences: the output-size limit that keeps a run from exhausting memory,
+and the threads the engine may use."""
 
 import bpy
 from bpy.props import IntProperty
+
+from .ops_subdiv import threads as engine_threads
 
 #: Default largest output, in faces.  Measured peak memory while computing is
 #: about 1.3 KB per output face (messages.BYTES_PER_FACE, measured with
@@ -25,8 +28,19 @@ class SubdivisionShadingPreferences(bpy.types.AddonPreferences):
         default=DEFAULT_MAX_FACES, min=1000, soft_max=100_000_000,
     )
 
+    threads: IntProperty(
+        name="Threads",
+        description=(
+            "Threads the subdivision may use: 0 uses every core of this machine; fewer "
+            "leave cores to other work. The result is the same for any count"
+        ),
+        default=0, min=0, soft_max=64,
+        update=lambda self, _context: apply_threads(self),
+    )
+
     def draw(self, context):
         self.layout.prop(self, "max_output_faces")
+        self.layout.prop(self, "threads")
 
 
 def max_output_faces(context):
@@ -38,4 +52,27 @@ def max_output_faces(context):
     return addon.preferences.max_output_faces
 
 
-register, unregister = bpy.utils.register_classes_factory((SubdivisionShadingPreferences,))
+def apply_threads(prefs):
+    """Cap the engine's threads at the preference (``ops_subdiv.threads``; 0 = every core)."""
+    engine_threads.set_max_threads(prefs.threads)
+
+
+def _preferences():
+    """This add-on's preferences, or None when it is registered without being enabled."""
+    addon = bpy.context.preferences.addons.get(__package__)
+    return None if addon is None else addon.preferences
+
+
+_register, _unregister = bpy.utils.register_classes_factory((SubdivisionShadingPreferences,))
+
+
+def register():
+    _register()
+    prefs = _preferences()
+    if prefs is not None:  # the stored thread count, applied as Blender starts
+        apply_threads(prefs)
+
+
+def unregister():
+    _unregister()
+    engine_threads.set_max_threads(None)

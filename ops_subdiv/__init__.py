@@ -13,7 +13,8 @@ Entry point::
     result.positions, result.corner_verts, result.face_offsets, result.normals
 
 Modules, each importing only those listed before it (and :mod:`.errors`,
-:mod:`.clock`): :mod:`.topology` (connectivity from flat arrays),
+:mod:`.clock`, :mod:`.threads`, the shared thread pool: ``threads.set_max_threads``
+caps it): :mod:`.topology` (connectivity from flat arrays),
 :mod:`.cleanup` (any polygon soup checked as Blender takes it, with warnings),
 :mod:`.stencils` (the sparse linear maps), :mod:`.refinement` (child
 connectivity), :mod:`.creases` (semi-sharp crease rules), :mod:`.loop`,
