@@ -401,6 +401,8 @@ def join_split_vertices(mesh_input, corner_normals=None):
     mesh_input : MeshInput
     joined : JoinedInput
     """
+    if not np.isfinite(mesh_input.positions).all():
+        return mesh_input, JoinedInput()  # the engine names the bad vertices
     normals = None if corner_normals is None else corner_normals[mesh_input.corner_source]
     j = join_coincident(mesh_input.positions, mesh_input.corner_verts,
                         mesh_input.face_offsets, corner_normals=normals)

@@ -69,7 +69,7 @@ class Settings:
     scheme: str = "CATMULL_CLARK"
     levels: int = 2
     normal_level: int = 0
-    normal_weighting: str = "ANGLE"
+    normal_weighting: str = "AUTO"
     averaging: str = "LINEAR"
     spherical_tolerance: float = 1e-6
     spherical_iterations: int = 20

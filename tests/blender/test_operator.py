@@ -48,8 +48,8 @@ SETTING_NAMES = (
     "scheme", "levels", "normal_level", "normal_weighting", "averaging",
     "spherical_tolerance", "spherical_iterations", "blend_source",
     "blend_attribute", "blend_interpolation", "blend_factor", "use_limit_surface",
-    "boundary_smooth", "uv_smooth", "use_creases", "use_sharp_edges", "geometry",
-    "store_blend_weights",
+    "boundary_smooth", "uv_smooth", "use_creases", "use_sharp_edges", "join_split_vertices",
+    "geometry", "store_blend_weights",
     "visualize",
 )
 
@@ -665,8 +665,18 @@ def test_existing_custom_normals_are_replaced_with_a_note(addon, capfd):
     from subdivision_shading import compat
     obj = add_cube()
     compat.set_custom_normals(obj.data, np.tile([0.0, 0.0, 1.0], (8, 1)))
-    run(levels=1)
+    run(levels=1, normal_weighting='ANGLE')
     assert "its custom normals were replaced" in capfd.readouterr().out
+
+
+def test_existing_custom_normals_are_kept_as_base_normals_by_default_with_a_note(addon, capfd):
+    from subdivision_shading import compat
+    obj = add_cube()
+    compat.set_custom_normals(obj.data, np.tile([0.0, 0.0, 1.0], (8, 1)))
+    run(levels=1)
+    assert "its own custom normals are the base normals" in capfd.readouterr().out
+    normals = np.array([n.vector[:] for n in obj.data.corner_normals])
+    assert np.allclose(normals, [0.0, 0.0, 1.0], atol=1e-2)  # the authored +z carried through
 
 
 def test_only_meshes_without_faces_cancels(addon):

@@ -48,7 +48,7 @@ def base_normals_of(plan, program, weighting="ANGLE"):
 def check(mesh, rtol=2e-6, **settings):
     p, cv, fo = mesh[:3]
     sharp = mesh[3] if len(mesh) > 3 else None
-    s = Settings(**settings)
+    s = Settings(**settings).resolved(False)  # no base normals given: Auto is Angle
     plan = Plan(len(p), cv, fo, s, sharp_edges=sharp)
     program = GatherProgram(plan, s)
     q = bend(p)
