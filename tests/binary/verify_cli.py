@@ -17,7 +17,8 @@ written in README.md):
   ex_rig     made here: the skinned, animated tube of tests/blender/rig_scene.py written
              as .glb, .fbx and .blend, each run through `blender -b -c subdivision_shading`
              (this binary, the same user resources) and read back: armature, bones,
-             vertex groups, Armature modifier, parent, action, and the skin moving it
+             vertex groups, shape keys, Armature modifier, parent, action, and the skin
+             moving it
 
 Face counts are exact: Catmull-Clark at level 2 gives 4 quads per input corner,
 Loop at level 2 gives 16 triangles per triangle of the input (an n-gon is n - 2
@@ -243,6 +244,8 @@ for ext in (".glb", ".fbx", ".blend"):
            and got["rig_parent"] == "Character",
            f"{name}: parented and skinned to Rig, under the empty Character",
            (got["parent"], got["modifiers"], got["rig_parent"]))
+    result(got["shape_keys"] == ["Basis", "Bulge"], f"{name}: the shape keys kept with the skin",
+           got["shape_keys"])
     result(got["action"] and got["keyframes"] >= 2 and got["moved_by_action"] > 0.8,
            f"{name}: an action whose keyframes bend the subdivided mesh",
            (got["keyframes"], got["frame_range"], got["moved_by_action"]))

@@ -5,7 +5,8 @@ Used by tests/blender/test_cli_rigs.py (bpy module) and tests/binary/verify_cli.
 
 The scene: ``Character`` (an empty) > ``Rig`` (an armature of two bones, ``Lower``
 and ``Upper``, with the action ``Bend``) > ``Body`` (a tube of 32 quads with the
-vertex groups ``Lower`` and ``Upper`` and an Armature modifier on ``Rig``).
+vertex groups ``Lower`` and ``Upper``, the shape keys ``Basis`` and ``Bulge``, and an
+Armature modifier on ``Rig``).
 """
 
 import os
@@ -68,6 +69,10 @@ def build_rig():
         for group, weight in ((lower, w_lower), (upper, w_upper)):
             if weight > 0:
                 group.add([vertex.index], float(weight), 'REPLACE')
+    body.shape_key_add(name="Basis")
+    bulge = body.shape_key_add(name="Bulge")  # value 0: the rest shape stays
+    for point in bulge.data:
+        point.co.x *= 1.5
     rig.parent = character
     body.parent = rig
     body.modifiers.new("Armature", 'ARMATURE').object = rig
@@ -148,6 +153,8 @@ def read_back(path):
         modifiers=[(m.type, m.object.name if getattr(m, "object", None) else None)
                    for m in body.modifiers],
         parent=body.parent.name if body.parent else None,
+        shape_keys=[key.name for key in body.data.shape_keys.key_blocks]
+        if body.data.shape_keys else [],
         rig_parent=rig.parent.name if rig is not None and rig.parent else None,
         actions=len(bpy.data.actions), action=action is not None,
         keyframes=0, frame_range=[0.0, 0.0], moved_by_action=0.0, moved_by_pose=0.0)

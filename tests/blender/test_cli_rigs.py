@@ -107,6 +107,10 @@ def test_output_weights_sum_to_one(converted):
     assert output_of(converted)["worst_weight_sum"] < 1e-3
 
 
+def test_output_keeps_the_shape_keys_with_the_skin(converted):
+    assert output_of(converted)["shape_keys"] == ["Basis", "Bulge"]
+
+
 def test_output_has_an_action_with_keyframes_over_the_animation(converted):
     ext, summaries, _ = converted
     summary, source = summaries["output"], summaries["input"]
