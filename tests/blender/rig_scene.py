@@ -22,6 +22,8 @@ RINGS, SEGMENTS, RADIUS = 5, 8, 0.3
 CAGE_FACES = (RINGS - 1) * SEGMENTS
 #: The action: the upper bone bent about X, from straight at FRAMES[0] to BEND at FRAMES[1].
 FRAMES, BEND = (1, 10), 1.2
+#: The glTF extensions and their export formats (glTF files hold triangles only).
+GLTF = {".glb": 'GLB', ".gltf": 'GLTF_SEPARATE'}
 #: Catmull-Clark at 2 levels: 4 faces per corner of the cage.
 CC2_FACES_PER_CORNER = 4
 
@@ -95,8 +97,8 @@ def write_rig(path):
         return
     for obj in bpy.context.view_layer.objects:
         obj.select_set(True)
-    if ext == ".glb":
-        bpy.ops.export_scene.gltf(filepath=str(path), export_format='GLB')
+    if ext in GLTF:
+        bpy.ops.export_scene.gltf(filepath=str(path), export_format=GLTF[ext])
     else:
         bpy.ops.export_scene.fbx(filepath=str(path), add_leaf_bones=False)
 
@@ -118,7 +120,7 @@ def import_file(path):
         bpy.ops.wm.open_mainfile(filepath=str(path))
         return
     bpy.ops.wm.read_homefile(use_empty=True, use_factory_startup=True)
-    if ext == ".glb":
+    if ext in GLTF:
         bpy.ops.import_scene.gltf(filepath=str(path), disable_bone_shape=True)
     else:
         bpy.ops.import_scene.fbx(filepath=str(path))

@@ -17,8 +17,8 @@ import bpy  # before numpy
 
 import pytest
 
-from rig_scene import (BONES, CAGE_FACES, CC2_FACES_PER_CORNER, FRAMES, build_rig, read_back,
-                       write_rig)
+from rig_scene import (BONES, CAGE_FACES, CC2_FACES_PER_CORNER, FRAMES, GLTF, build_rig,
+                       read_back, write_rig)
 from test_cli import error_lines, n_faces, run_in_child
 
 
@@ -45,7 +45,7 @@ def convert(tmp_path, ext, *options):
     return summaries, result.stderr
 
 
-FORMATS = (".glb", ".fbx", ".blend")
+FORMATS = (".glb", ".gltf", ".fbx", ".blend")
 
 
 @pytest.fixture(scope="module", params=FORMATS)
@@ -70,10 +70,10 @@ def test_the_input_has_the_rig(converted):
 
 def test_output_has_the_subdivided_face_count(converted):
     ext, summaries, _ = converted
-    corners = 4 * CAGE_FACES if ext != ".glb" else 3 * 2 * CAGE_FACES  # glTF: triangles
+    corners = 3 * 2 * CAGE_FACES if ext in GLTF else 4 * CAGE_FACES  # glTF: triangles
     faces = CC2_FACES_PER_CORNER * corners
     assert summaries["faces_after_run"] == faces
-    assert output_of(converted)["faces"] == (2 * faces if ext == ".glb" else faces)
+    assert output_of(converted)["faces"] == (2 * faces if ext in GLTF else faces)
 
 
 def test_output_has_one_armature(converted):
@@ -166,7 +166,7 @@ def test_following_the_deformation_into_gltf_or_fbx_is_a_usage_error(cli, capsys
                                                                      mode):
     source = tmp_path / "rig.blend"
     write_rig(source)
-    for ext in (".glb", ".fbx"):
+    for ext in (".glb", ".gltf", ".fbx"):
         out = tmp_path / f"out{ext}"
         assert cli.execute(["--deform-mode", mode, "-o", str(out), str(source)]) == 2
         assert "leave --deform-mode out" in capsys.readouterr().err
