@@ -22,6 +22,9 @@ import numpy as np
 import pytest
 from bpy_helpers import NEW_CUSTOM_NORMALS, add_cube, run, select_only
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs"))
+from _rig import add_rigged_cylinder  # noqa: E402  (shared with the export test and the figure)
+
 pytestmark = pytest.mark.usefixtures("clean_scene")
 
 #: Position error allowed, as a share of the bounding box's diagonal.
@@ -29,47 +32,6 @@ POSITION_TOLERANCE = 1e-4
 
 
 # --- scenes ---------------------------------------------------------------------------
-
-def add_rigged_cylinder(segments=24, rings=16, radius=0.5, height=4.0, bend=90.0):
-    """A capped cylinder along z with a two-bone armature; the upper bone bent ``bend`` deg."""
-    verts = [(radius * math.cos(2 * math.pi * i / segments),
-              radius * math.sin(2 * math.pi * i / segments), height * j / rings)
-             for j in range(rings + 1) for i in range(segments)]
-    faces = [(j * segments + i, j * segments + (i + 1) % segments,
-              (j + 1) * segments + (i + 1) % segments, (j + 1) * segments + i)
-             for j in range(rings) for i in range(segments)]
-    faces += [tuple(reversed(range(segments))), tuple(rings * segments + i for i in range(segments))]
-    mesh = bpy.data.meshes.new("Cylinder")
-    mesh.from_pydata(verts, [], faces)
-    mesh.update()
-    obj = bpy.data.objects.new("Cylinder", mesh)
-    bpy.context.collection.objects.link(obj)
-    armature = bpy.data.armatures.new("Rig")
-    rig = bpy.data.objects.new("Rig", armature)
-    bpy.context.collection.objects.link(rig)
-    select_only(rig)
-    bpy.ops.object.mode_set(mode='EDIT')
-    lower = armature.edit_bones.new("lower")
-    lower.head, lower.tail = (0, 0, 0), (0, 0, height / 2)
-    upper = armature.edit_bones.new("upper")
-    upper.head, upper.tail = (0, 0, height / 2), (0, 0, height)
-    upper.parent, upper.use_connect = lower, True
-    bpy.ops.object.mode_set(mode='OBJECT')
-    z = np.array([v[2] for v in verts])
-    share = np.clip((z - height / 2) / (0.3 * height) + 0.5, 0, 1)
-    below, above = obj.vertex_groups.new(name="lower"), obj.vertex_groups.new(name="upper")
-    for i, w in enumerate(share):
-        if w < 1:
-            below.add([i], float(1 - w), 'REPLACE')
-        if w > 0:
-            above.add([i], float(w), 'REPLACE')
-    obj.modifiers.new("Armature", 'ARMATURE').object = rig
-    bone = rig.pose.bones["upper"]
-    bone.rotation_mode = 'XYZ'
-    bone.rotation_euler = (math.radians(bend), 0, 0)
-    select_only(obj)
-    return obj
-
 
 def add_sphere_with_shape_key():
     """A UV sphere with a shape key (a bulge and a wave) at 1.0."""

@@ -37,7 +37,9 @@ the subdivided weights (tested last).
 """
 
 import os
+import subprocess
 import sys
+import textwrap
 
 import bpy  # before numpy
 
@@ -120,13 +122,62 @@ def read_back(kind, path, rest=False):
     return meshes[0], world(_rig.evaluated(meshes[0]), meshes[0])
 
 
-def exported(tmp_path, kind, mode='FOLLOW', normals=True):
-    """The posed cylinder's file read back, and the ideal: two world-space arrays."""
+def exported_here(folder, kind, mode='FOLLOW', normals=True):
+    """The posed cylinder exported to ``folder`` and read back, and the ideal.
+
+    Returns
+    -------
+    list of arrays
+        The file's world-space positions, normals, corner verts; the ideal's.
+    """
     obj, want = posed_cylinder(mode)
     _rig.select_only(obj)
-    path = str(tmp_path / f"posed.{kind}")
+    path = os.path.join(folder, f"posed.{kind}")
     export(kind, path, normals=normals)
-    return read_back(kind, path)[1], want
+    return [*read_back(kind, path)[1], *want]
+
+
+#: A fresh bpy process with the add-on registered, for everything glTF: bpy 4.2 (the
+#: module) crashes at interpreter exit once the glTF add-on has been imported (see
+#: test_cli.py), so the child leaves with ``os._exit`` after saving its arrays.
+CHILD = """\
+import os, sys
+sys.path[:0] = {paths!r}
+import bpy
+import numpy as np
+import subdivision_shading
+bpy.ops.wm.read_factory_settings(use_empty=True)
+subdivision_shading.register()
+import test_deform_export as T
+try:
+    np.savez({out!r}, *T.{function}({folder!r}, *{args!r}))
+finally:
+    sys.stdout.flush()
+    sys.stderr.flush()
+os._exit(0)
+"""
+
+
+def in_child(folder, function, *args):
+    """``function(folder, *args)`` of this module in :data:`CHILD`: its list of arrays."""
+    import subdivision_shading
+    here = os.path.dirname(os.path.abspath(__file__))
+    package = os.path.dirname(os.path.dirname(os.path.abspath(subdivision_shading.__file__)))
+    out = os.path.join(folder, f"{function}.npz")
+    code = CHILD.format(paths=[package, here], out=out, function=function, folder=folder,
+                        args=args)
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
+                          text=True, timeout=300)
+    assert os.path.exists(out), done.stdout[-2000:] + done.stderr[-3000:]
+    with np.load(out) as data:
+        return [data[f"arr_{i}"] for i in range(len(data.files))]
+
+
+def exported(tmp_path, kind, mode='FOLLOW', normals=True):
+    """The posed cylinder's file read back, and the ideal: two world-space arrays."""
+    arrays = (in_child(str(tmp_path), "exported_here", kind, mode, normals) if kind == "glb"
+              else exported_here(str(tmp_path), kind, mode, normals))
+    return tuple(arrays[:3]), tuple(arrays[3:])
 
 
 # --- comparing --------------------------------------------------------------------------
@@ -219,9 +270,16 @@ def test_the_export_is_made_at_the_current_frame(addon, tmp_path):
 
 # --- the skinned files: the rest pose's result and its weights ---------------------------
 
-def skinned(tmp_path, kind):
-    """The posed cylinder (parented to its rig) exported with its skin, and the rest
-    pose's ideal."""
+def skinned_here(folder, kind):
+    """The posed cylinder (parented to its rig) exported with its skin and read back in
+    the rest position.
+
+    Returns
+    -------
+    list of arrays
+        The file's world-space positions, normals, corner verts; the rest pose's
+        ideal's; the names of the vertex groups; each vertex's weight in ``upper``.
+    """
     obj = _rig.add_rigged_cylinder(keyframes=KEYFRAMES)
     rig = bpy.data.objects["Rig"]
     obj.parent = rig  # glTF writes a skin only under its armature
@@ -231,15 +289,27 @@ def skinned(tmp_path, kind):
     _rig.select_only(obj)
     assert bpy.ops.object.subdivision_shading(deform_mode='FOLLOW', **SETTINGS) == {'FINISHED'}
     rig.select_set(True)
-    path = str(tmp_path / f"skinned.{kind}")
+    path = os.path.join(folder, f"skinned.{kind}")
     export(kind, path, skinned=True)
-    return path, rest
+    obj, got = read_back(kind, path, rest=True)
+    names = sorted(g.name for g in obj.vertex_groups)
+    upper = obj.vertex_groups["upper"].index if "upper" in names else -1
+    weight = np.array([next((g.weight for g in v.groups if g.group == upper), 0.0)
+                       for v in obj.data.vertices])
+    return [*got, *rest, np.array(names), weight]
+
+
+def skinned(tmp_path, kind):
+    """:func:`skinned_here` (glTF in a child process): the file's arrays, the rest
+    pose's ideal, the group names, the ``upper`` weights."""
+    arrays = (in_child(str(tmp_path), "skinned_here", kind) if kind == "glb"
+              else skinned_here(str(tmp_path), kind))
+    return tuple(arrays[:3]), tuple(arrays[3:6]), list(arrays[6]), arrays[7]
 
 
 @pytest.mark.parametrize("kind", ["glb", "fbx"])
 def test_a_skinned_export_carries_the_rest_poses_subdivision(addon, tmp_path, kind):
-    path, rest = skinned(tmp_path, kind)
-    _, got = read_back(kind, path, rest=True)
+    got, rest, _, _ = skinned(tmp_path, kind)
     error, one_to_one = position_error(got, rest)
     angles = normal_angles(got, rest)
     # measured: positions 1.2e-7, normals (0.000 - 0.002, 0.003 - 0.006) deg, 5.3 and 4.2
@@ -249,16 +319,11 @@ def test_a_skinned_export_carries_the_rest_poses_subdivision(addon, tmp_path, ki
 
 @pytest.mark.parametrize("kind", ["glb", "fbx"])
 def test_a_skinned_export_carries_the_subdivided_weights(addon, tmp_path, kind):
-    path, _ = skinned(tmp_path, kind)
-    obj, _ = read_back(kind, path, rest=True)
-    assert sorted(g.name for g in obj.vertex_groups) == ["lower", "upper"]
-    mesh = obj.data
-    upper = obj.vertex_groups["upper"].index
-    weight = np.array([next((g.weight for g in v.groups if g.group == upper), 0.0)
-                       for v in mesh.vertices])
-    co = _rig.evaluated(obj)[0] @ np.array(obj.matrix_world)[:3, :3].T  # world: z up
+    got, _, names, weight = skinned(tmp_path, kind)
+    assert names == ["lower", "upper"]
+    z = got[0][:, 2]  # world space, z up, at rest
     # the rig shares the middle 30 % of the height linearly (1.4 <= z <= 2.6 of 4); the
     # subdivision spreads that a little
-    assert weight[co[:, 2] < 1.0].max() < 1e-3 and weight[co[:, 2] > 3.0].min() > 0.999
-    middle = (co[:, 2] > 1.6) & (co[:, 2] < 2.4)
+    assert weight[z < 1.0].max() < 1e-3 and weight[z > 3.0].min() > 0.999
+    middle = (z > 1.6) & (z < 2.4)
     assert 0.05 < weight[middle].min() and weight[middle].max() < 0.95
