@@ -35,6 +35,13 @@ arrays in Blender's dtypes; ``write`` = the mesh, Blender's surface normals,
 the final blend and the custom normals), and the peak memory numpy allocated
 during a run (tracemalloc, in a separate run) next to the size of the output
 mesh's arrays.
+
+``--threads N`` caps the engine's threads (the add-on's "Threads" preference;
+default 0, every core); the header line says how many it used.
+``--phase-repeats K`` makes the phase table the median of K runs, phase by
+phase.  ``--first ours,limit`` times only the first run of each, in this order,
+in a process that has run nothing yet (start one process per order and per
+thread count).
 """
 
 import argparse
@@ -208,14 +215,18 @@ def one_run(addon, base, scheme, levels, timings):
     return out_bytes
 
 
-def phases(addon, base, scheme, levels):
-    """Time per phase of one operator-equivalent run, then numpy's peak memory in another.
+def phases(addon, base, scheme, levels, repeats=1):
+    """Time per phase of an operator-equivalent run (the median of ``repeats`` runs,
+    phase by phase), then numpy's peak memory in another.
 
     Output bytes count the arrays Blender stores: float32 positions, custom normals
     and UV maps, int32 corners, faces, edges and corner edges.
     """
-    timings = {}
-    out_bytes = one_run(addon, base, scheme, levels, timings)
+    runs = []
+    for _ in range(max(1, repeats)):
+        runs.append({})
+        out_bytes = one_run(addon, base, scheme, levels, runs[-1])
+    timings = {name: statistics.median(t.get(name, 0.0) for t in runs) for name in runs[0]}
     tracemalloc.start()
     one_run(addon, base, scheme, levels, {})
     peak = tracemalloc.get_traced_memory()[1]
@@ -230,7 +241,7 @@ def moved_positions(mesh):
     return np.ascontiguousarray(p + 0.02 * np.sin(7.0 * p[:, [1, 2, 0]]), dtype=np.float32).ravel()
 
 
-def bench_case(addon, scheme, mesh_name, levels, repeats):
+def bench_case(addon, scheme, mesh_name, levels, repeats, phase_repeats=1):
     base = load_mesh(mesh_name)
     moved = moved_positions(base)
     times = {k: [] for k in ("ours", "redo blend", "deformed", "live blend", "blend again",
@@ -250,10 +261,25 @@ def bench_case(addon, scheme, mesh_name, levels, repeats):
         for mode in ("limit", "uniform", "apply"):
             times[mode].append(run_blender(base, levels, mode))
     med = {k: statistics.median(v) for k, v in times.items()}
-    timings, peak, out_bytes = phases(addon, base, scheme, levels)
+    timings, peak, out_bytes = phases(addon, base, scheme, levels, phase_repeats)
     bpy.data.meshes.remove(base)
     return dict(scheme=scheme, mesh=mesh_name, levels=levels, faces=faces, med=med,
                 timings=timings, peak=peak, out_bytes=out_bytes)
+
+
+def first_runs(addon, scheme, mesh_name, levels, order, threads):
+    """One run of each of ``order`` ('ours' or a mode of :func:`run_blender`), in a process
+    that has run nothing yet: the fresh memory a first run touches is slow on some machines."""
+    base = load_mesh(mesh_name)
+    times = {}
+    for what in order:
+        times[what] = (run_ours(addon, base, scheme, levels)[0] if what == "ours"
+                       else run_blender(base, levels, what))
+    bpy.data.meshes.remove(base)
+    print(f"first runs, {scheme} {mesh_name} {levels}, {threads} thread(s): " + ", ".join(
+        f"{what} {t:.3f} s" for what, t in times.items())
+        + ("" if not {"ours", "limit"} <= set(times)
+           else f"; ours / limit {times['ours'] / times['limit']:.2f}"))
 
 
 def print_table(rows):
@@ -292,10 +318,20 @@ def main(argv):
     ap.add_argument("--sizes", default="100k,500k,2M", help="comma-separated: 100k, 500k, 2M")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--schemes", default="CATMULL_CLARK,LOOP,BUTTERFLY")
+    ap.add_argument("--threads", type=int, default=0,
+                    help="threads the engine may use (the add-on's preference); 0: every core")
+    ap.add_argument("--phase-repeats", type=int, default=1,
+                    help="the phase table as the median of this many runs (default: one run)")
+    ap.add_argument("--first", default="",
+                    help="time only the first runs of this fresh process, in this order "
+                         "(comma-separated: ours, limit, uniform, apply), for each case, and stop")
     args = ap.parse_args(argv)
     bpy.ops.wm.read_factory_settings(use_empty=True)
     addon = import_addon()
+    addon.ops_subdiv.threads.set_max_threads(args.threads)
+    threads = addon.ops_subdiv.threads.max_threads()
     print(f"Blender {bpy.app.version_string}, numpy {np.__version__}, {os.cpu_count()} cores, "
+          f"{threads} engine thread{'s' if threads > 1 else ''}, "
           f"median of {args.repeats} interleaved runs", file=sys.stderr)
     rows = []
     for size in args.sizes.split(","):
@@ -303,8 +339,13 @@ def main(argv):
             if scheme not in args.schemes.split(","):
                 continue
             print(f"{scheme} {mesh_name} level {levels} ...", file=sys.stderr)
-            rows.append(bench_case(addon, scheme, mesh_name, levels, max(1, args.repeats)))
-    print_table(rows)
+            if args.first:
+                first_runs(addon, scheme, mesh_name, levels, args.first.split(","), threads)
+                continue
+            rows.append(bench_case(addon, scheme, mesh_name, levels, max(1, args.repeats),
+                                   args.phase_repeats))
+    if rows:
+        print_table(rows)
     addon.unregister()
     return 0
 

@@ -14,9 +14,10 @@ sorting, so building a level costs only the concatenation of its rule groups.
 
 A large table is applied by several threads (:mod:`.threads`), each summing
 the rows of one block.  For that its entries are laid out block after block
-(:func:`table_from_pieces`), each row's entries keeping their order: a row's
-sum is then formed by the same operations in the same order as in one
-thread, and the result is bit-identical whatever the thread count.
+(:func:`table_from_pieces`, on the first threaded apply, then kept), each
+row's entries keeping their order: a row's sum is then formed by the same
+operations in the same order as in one thread, and the result is
+bit-identical whatever the thread count.
 """
 
 import threading
@@ -36,6 +37,10 @@ MIN_ENTRIES_PER_THREAD = 100_000
 #: boundaries so that the blocks hold about as many entries (a prime, so that no
 #: rule group's period aliases with it).
 _SAMPLE_STRIDE = 61
+
+#: Up to this many blocks, the layout finds each block's entries by a search of
+#: their labels (one pass each), above it by one stable sort of the labels.
+_FEW_BLOCKS = 6
 
 _scratch = threading.local()
 
@@ -228,13 +233,14 @@ class StencilBuilder:
         self._weights.append(weights)
 
     def build(self):
-        """The collected entries as a :class:`StencilTable` (laid out in row
-        blocks when it is large enough for threads: :func:`table_from_pieces`)."""
+        """The collected entries as a :class:`StencilTable` (laid out in row blocks
+        on its first threaded :meth:`~StencilTable.apply`, not here: many a table is
+        never applied, or in one thread)."""
         if not self._rows:
             empty = np.zeros(0, dtype=INDEX)
             return StencilTable(empty, empty, np.zeros(0), self.n_rows, self.n_cols)
-        return table_from_pieces(self._rows, self._cols, self._weights, self.n_rows,
-                                 self.n_cols)
+        return StencilTable(np.concatenate(self._rows), np.concatenate(self._cols),
+                            np.concatenate(self._weights), self.n_rows, self.n_cols)
 
 
 def table_from_pieces(rows, cols, weights, n_rows, n_cols, parts=None):
@@ -296,13 +302,16 @@ def table_from_pieces(rows, cols, weights, n_rows, n_cols, parts=None):
     def move(j):
         i, a, b = stretches[j]
         w = np.broadcast_to(weights[i], rows[i].shape)
-        order = np.argsort(labels[j][0], kind="stable")  # by block, keeping the order
+        block = labels[j][0]
+        # by block, keeping the order: a search per block for a few, else one stable sort
+        order = np.argsort(block, kind="stable") if parts > _FEW_BLOCKS else None
         at = 0
         for p in range(parts):
             n = int(counts[j, p])
             if n == 0:
                 continue
-            pick, to = order[at:at + n], slice(int(starts[j, p]), int(starts[j, p]) + n)
+            pick = order[at:at + n] if order is not None else np.flatnonzero(block == p)
+            to = slice(int(starts[j, p]), int(starts[j, p]) + n)
             np.take(rows[i][a:b], pick, out=out_rows[to], mode="clip")  # picks are valid
             np.take(cols[i][a:b], pick, out=out_cols[to], mode="clip")
             if w.ndim and w.strides[0] == 0:  # one weight for the whole piece
