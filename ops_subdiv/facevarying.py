@@ -22,8 +22,10 @@ way :mod:`.refinement` derives the connectivity.
 
 import numpy as np
 
+from . import threads
 from .loop import loop_beta
 from .refinement import uniform_face_size
+from .stencils import MIN_ENTRIES_PER_THREAD
 from .topology import INDEX
 
 UV_SMOOTH = ("NONE", "PRESERVE_BOUNDARIES")
@@ -253,11 +255,24 @@ def limit_level(topo, ids, values):
     touched[ids[inner]] = True
     sums = np.zeros_like(out)
     val = values.astype(np.float64)
-    for k in range(values.shape[1]):
-        share = edge_w * val[ids[nxt], k] + own / n * val[ids, k]
+    # the gathers every column shares, once; then the columns side by side (threads)
+    ids_next = ids[nxt]
+    ids_far = ids[nxt[nxt]] if quads else None
+    own_n = own / n
+    inner_ids = ids[inner]
+
+    def column(k):
+        v = np.ascontiguousarray(val[:, k])
+        share = edge_w * v[ids_next] + own_n * v[ids]
         if quads:
-            share += face_w * val[ids[nxt[nxt]], k]
-        sums[:, k] = np.bincount(ids[inner], weights=share[inner], minlength=n_ids)
+            share += face_w * v[ids_far]
+        return np.bincount(inner_ids, weights=share[inner], minlength=n_ids)
+
+    width = values.shape[1]
+    together = threads.threads_for(ids.size * width, MIN_ENTRIES_PER_THREAD) > 1
+    for k, column_sums in enumerate(threads.run(column, range(width)) if together
+                                    else map(column, range(width))):
+        sums[:, k] = column_sums
     out[touched] = sums[touched]
     return out.astype(values.dtype)
 

@@ -169,7 +169,8 @@ class StencilTable:
         def block(i):
             r0, r1 = row_bounds[i], row_bounds[i + 1]
             e0, e1 = entry_bounds[i], entry_bounds[i + 1]
-            local = np.subtract(rows[e0:e1], r0, out=scratch(e1 - e0, INDEX))
+            local = rows[e0:e1] if r0 == 0 else np.subtract(rows[e0:e1], r0,
+                                                            out=scratch(e1 - e0, INDEX))
             gathered = scratch(e1 - e0)
             for k, column in enumerate(columns):
                 if values.ndim == 1:  # as values[cols] * weights
