@@ -10,7 +10,9 @@ Inputs are mesh files read with Blender's importers (OBJ, PLY, STL, glTF,
 FBX) or .blend files; without inputs the open file is processed.  Each input
 is subdivided (the selected objects, default every mesh object of the view
 layer) and written to ``-o/--output`` (a file, or a folder for several
-inputs) or, for .blend files, back to itself with ``--save``.
+inputs) or, for .blend files, back to itself with ``--save``.  A glTF or FBX
+output also gets what the meshes hang from (:func:`rig_of`: their armatures and
+empty parents), so a skinned character keeps its skin, bones and actions.
 
 Messages go to stderr, every line starting with ``subdivision_shading:``.
 Exit codes: 0 all written, 1 an input failed (the others are still done),
@@ -278,7 +280,7 @@ def rig_of(objects, notes=None):
     if outside and notes is not None:
         notes.append(f"not in the view layer '{view_layer.name}', so not written: "
                      f"{', '.join(repr(obj.name) for obj in outside)} (the meshes are "
-                     f"written without it)")
+                     f"written without {'it' if len(outside) == 1 else 'them'})")
     return found
 
 

@@ -649,8 +649,8 @@ def check_deform_mode(options, conversions):
     if mode == 'STATIC':
         return
     for conversion in conversions:
-        if conversion.output is not None and FORMATS.get(extension(conversion.output),
-                                                          FORMATS[".obj"]).rigs:
+        fmt = FORMATS.get(extension(conversion.output or ""))
+        if fmt is not None and fmt.rigs:
             raise UsageError(
                 f"--deform-mode {mode} cannot be written to '{conversion.output}': glTF and "
                 f"FBX files get the static subdivided mesh with its skin and animation "
