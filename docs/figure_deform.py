@@ -17,7 +17,8 @@ its upper bone bent 90 degrees:
 Every panel is rendered with Cycles on the CPU (docs/_scene.py's studio and
 settings).  The measured angles and the render times are printed.  Run in the
 bpy module of Blender 4.5+ (on 4.2 - 4.4 the deforming result keeps its rest
-normals in tangent space)::
+normals in tangent space); 12 panels of 360 x 360 at 16 samples, 30-60 s on two
+busy cores::
 
     .venv/bin/python docs/figure_deform.py [--samples 16] [--output docs/images]
 """
