@@ -31,7 +31,7 @@ import numpy as np
 
 from .creases import nonmanifold_corners
 from .errors import SubdivisionError, first_indices
-from .topology import INDEX, Topology, check_arrays, corner_fans, group_sorted
+from .topology import INDEX, Topology, check_arrays, corner_fans, group_sorted, smallest_linked
 
 
 @dataclass
@@ -332,17 +332,8 @@ SEAM_ANGLE = 2.0
 
 def _union(n, pairs):
     """Per vertex, the smallest vertex it is joined to through ``pairs`` (transitively)."""
-    label = np.arange(n, dtype=INDEX)
-    if len(pairs) == 0:
-        return label
-    a, b = pairs[:, 0], pairs[:, 1]
-    while True:
-        before = label.copy()
-        np.minimum.at(label, a, label[b])
-        np.minimum.at(label, b, label[a])
-        label = label[label]
-        if np.array_equal(label, before):
-            return label
+    pairs = np.asarray(pairs, dtype=INDEX).reshape(-1, 2)
+    return smallest_linked(n, pairs[:, 0], pairs[:, 1])
 
 
 @dataclass

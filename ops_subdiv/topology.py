@@ -82,15 +82,30 @@ def corner_fans(corner_verts, corner_next, corner_twin, cut=None):
         blocked = joined & (cut | cut[np.where(joined, twin, 0)])
         twin = np.where(blocked, -1, twin)
     c = np.flatnonzero(twin >= 0)
-    d = corner_next[twin[c]]
-    fan = np.arange(corner_verts.size, dtype=INDEX)
+    return smallest_linked(corner_verts.size, c, corner_next[twin[c]])
+
+
+def smallest_linked(n, a, b):
+    """Connected groups of ``n`` items linked in pairs ``(a[k], b[k])``.
+
+    The smallest item is propagated along the links, with pointer jumping,
+    until nothing changes (all vectorized).
+
+    Returns
+    -------
+    (n,) int
+        Every item's group, named by the group's smallest item.
+    """
+    label = np.arange(n, dtype=INDEX)
+    if len(a) == 0:
+        return label
     while True:
-        before = fan.copy()
-        np.minimum.at(fan, c, fan[d])
-        np.minimum.at(fan, d, fan[c])
-        fan = fan[fan]
-        if np.array_equal(fan, before):
-            return fan
+        before = label.copy()
+        np.minimum.at(label, a, label[b])
+        np.minimum.at(label, b, label[a])
+        label = label[label]
+        if np.array_equal(label, before):
+            return label
 
 
 def several_fans(n_verts, corner_verts, fan):

@@ -66,6 +66,21 @@ def mesh_arrays(mesh):
             face_offsets(mesh))
 
 
+def subsurf_arrays(obj, levels, **modifier_settings):
+    """Blender's Subdivision Surface modifier on ``obj`` (added, evaluated, removed): the
+    evaluated mesh as :func:`mesh_arrays`.  ``modifier_settings`` are set on the modifier
+    (e.g. ``use_limit_surface=False``); the others keep Blender's defaults."""
+    mod = obj.modifiers.new("oracle", "SUBSURF")
+    mod.levels = levels
+    for name, value in modifier_settings.items():
+        setattr(mod, name, value)
+    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
+    out = mesh_arrays(evaluated.to_mesh())
+    evaluated.to_mesh_clear()
+    obj.modifiers.remove(mod)
+    return out
+
+
 def nearest_index(ours, theirs):
     """For each row of ``ours``, the index of the nearest row of ``theirs`` (a KD-tree)."""
     from mathutils.kdtree import KDTree

@@ -12,7 +12,7 @@ from mathutils.kdtree import KDTree
 
 import os
 
-from bpy_helpers import mesh_arrays, nearest_index, worst_corner_uv_difference
+from bpy_helpers import mesh_arrays, nearest_index, subsurf_arrays, worst_corner_uv_difference
 from meshes import DATA, read_obj
 from objfile import faces_of, read_obj_uv
 from subdivision_shading.ops_subdiv import subdivide
@@ -20,16 +20,8 @@ from subdivision_shading.ops_subdiv import subdivide
 
 
 def blender_subsurf(obj, levels, boundary_smooth):
-    mod = obj.modifiers.new("oracle", "SUBSURF")
-    mod.levels = levels
-    mod.use_limit_surface = False
-    mod.use_creases = False
-    mod.boundary_smooth = boundary_smooth
-    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    out = mesh_arrays(evaluated.to_mesh())
-    evaluated.to_mesh_clear()
-    obj.modifiers.remove(mod)
-    return out
+    return subsurf_arrays(obj, levels, use_limit_surface=False, use_creases=False,
+                          boundary_smooth=boundary_smooth)
 
 
 def obj_from_file(name):

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from bpy_helpers import (add_mesh_object, corner_normals, mesh_arrays, nearest_index, run,
-                         select_only)
+                         select_only, subsurf_arrays)
 from meshes import components
 
 pytestmark = pytest.mark.usefixtures("clean_scene")
@@ -36,17 +36,6 @@ def split_cube(name="Split"):
     return add_mesh_object(name, verts, faces)
 
 
-def modifier_result(obj, levels=2):
-    """Blender's Subdivision Surface modifier (limit surface on, its default) on ``obj``."""
-    mod = obj.modifiers.new("oracle", "SUBSURF")
-    mod.levels = levels
-    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    out = mesh_arrays(evaluated.to_mesh())
-    evaluated.to_mesh_clear()
-    obj.modifiers.remove(mod)
-    return out
-
-
 def pieces(mesh):
     p, cv, fo = mesh_arrays(mesh)
     return components(len(p), cv, fo)
@@ -57,7 +46,7 @@ def test_a_split_cube_comes_out_closed_with_blenders_positions_of_the_merged_cub
     select_only(obj)
     run()
     merged = add_mesh_object("Merged", CUBE_VERTS, CUBE_FACES)
-    want, _, want_fo = modifier_result(merged)
+    want, _, want_fo = subsurf_arrays(merged, 2)  # limit surface on, its default
     got, cv, fo = mesh_arrays(obj.data)
     assert pieces(obj.data) == 1
     assert (len(got), len(fo)) == (len(want), len(want_fo))  # counts as Blender's

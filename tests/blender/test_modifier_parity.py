@@ -15,7 +15,7 @@ import bpy
 import numpy as np
 import pytest
 
-from bpy_helpers import mesh_arrays
+from bpy_helpers import mesh_arrays, subsurf_arrays
 from meshes import (back_to_back, bowtie, components, creased_grid, fin, flat, flower,
                     match_points, read_obj, repeated_corner)
 from objfile import faces_of
@@ -101,16 +101,8 @@ def add_creases(obj, name):
 
 
 def blender_subsurf(obj, levels, boundary_smooth, use_creases):
-    mod = obj.modifiers.new("oracle", "SUBSURF")
-    mod.levels = levels
-    mod.use_limit_surface = False
-    mod.use_creases = use_creases
-    mod.boundary_smooth = boundary_smooth
-    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    out = mesh_arrays(evaluated.to_mesh())
-    evaluated.to_mesh_clear()
-    obj.modifiers.remove(mod)
-    return out
+    return subsurf_arrays(obj, levels, use_limit_surface=False, use_creases=use_creases,
+                          boundary_smooth=boundary_smooth)
 
 
 @pytest.mark.parametrize("creased", [False, True], ids=["smooth", "creased"])
