@@ -36,6 +36,7 @@ import numpy as np
 from . import compat, run
 from .cli_options import (
     COMMAND,
+    COMMAND_DEFAULTS,
     EXIT_FAILED,
     EXIT_OK,
     EXIT_USAGE,
@@ -324,7 +325,7 @@ def subdivide_objects(objects, options):
                     view_layer=context.view_layer, scene=context.scene)
     try:
         with context.temp_override(**override):
-            result = op('EXEC_DEFAULT', **options)
+            result = op('EXEC_DEFAULT', **{**COMMAND_DEFAULTS, **options})
     except RuntimeError as error:
         raise InputError(operator_message(error)) from None
     if 'FINISHED' not in result:

@@ -138,6 +138,12 @@ class OptionSpec:
         return "--setting-" + option[2:] if option in OWN_OPTIONS else option
 
 
+#: Defaults of the command that differ from the operator's: a skinned glTF or FBX
+#: file needs the static result (see :func:`check_deform_mode`), so the command
+#: subdivides the mesh itself unless ``--deform-mode`` says otherwise.
+COMMAND_DEFAULTS = {"deform_mode": 'STATIC'}
+
+
 def _float32_round(value):
     """RNA stores floats as float32: 0.01 comes back as 0.0099999998."""
     return float(f"{value:.7g}")
@@ -179,6 +185,8 @@ def specs_from_rna(rna):
                 spec["default"] = (tuple(map(_float32_round, spec["default"])) if size
                                    else _float32_round(spec["default"]))
             spec["minimum"], spec["maximum"] = low, high
+        if prop.identifier in COMMAND_DEFAULTS:
+            spec["default"] = COMMAND_DEFAULTS[prop.identifier]
         specs.append(OptionSpec(**spec))
     return specs
 
@@ -366,7 +374,8 @@ def split_names(values):
 
 
 def options_from_namespace(namespace, specs):
-    """The operator's keyword arguments: only the settings given."""
+    """The operator's keyword arguments: only the settings given (the command adds its
+    own defaults, :data:`COMMAND_DEFAULTS`, when it runs the operator)."""
     values = vars(namespace)
     options = {}
     for spec in specs:

@@ -87,7 +87,7 @@ class DeformMixin:
             "is subdivided"
         ),
         items=DEFORM_MODE_ITEMS,
-        default='STATIC',
+        default='AUTO',
         options=_OPTIONS,
         update=_setting_changed,
     )

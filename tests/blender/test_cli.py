@@ -22,6 +22,7 @@ import bpy  # before numpy
 import numpy as np
 import pytest
 
+from bpy_helpers import add_cube
 from objfile import read_obj
 from subdivision_shading import cli_options
 
@@ -264,6 +265,22 @@ def test_help_lists_every_setting(cli, capsys):
     text = capsys.readouterr().out
     for name in SETTING_NAMES:
         assert "--" + name.replace("_", "-") in text, name
+
+
+def test_the_commands_deform_mode_defaults_to_static_where_the_operators_is_auto(cli, specs):
+    rna = bpy.ops.object.subdivision_shading.get_rna_type()
+    assert rna.properties["deform_mode"].default == 'AUTO'
+    assert next(s for s in specs if s.name == "deform_mode").default == 'STATIC'
+
+
+def test_the_command_runs_the_operator_static_unless_told(cli, monkeypatch):
+    given = []
+    monkeypatch.setattr(cli, "_operator", lambda path: lambda *a, **kw: given.append(kw)
+                        or {'FINISHED'})
+    obj = add_cube()
+    cli.subdivide_objects([obj], {"levels": 1})
+    cli.subdivide_objects([obj], {"levels": 1, "deform_mode": 'FOLLOW'})
+    assert given[0]["deform_mode"] == 'STATIC' and given[1]["deform_mode"] == 'FOLLOW'
 
 
 def test_help_lists_every_operator_property(cli, capsys):

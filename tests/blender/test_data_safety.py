@@ -13,18 +13,30 @@ import bpy  # before numpy
 
 import numpy as np
 import pytest
+import bpy_helpers
 from bpy_helpers import (
     add_cube,
     add_mesh_object,
     positions,
-    run,
-    run_expect_error,
     select_only,
     snapshot,
     assert_untouched,
 )
 
 pytestmark = pytest.mark.usefixtures("clean_scene")
+
+
+def run(**props):
+    """The operator, on the static result: these meshes have shape keys, which the
+    default ``deform_mode`` ('AUTO') would follow, keeping the mesh as the cage."""
+    props.setdefault("deform_mode", 'STATIC')
+    return bpy_helpers.run(**props)
+
+
+def run_expect_error(**props):
+    """:func:`bpy_helpers.run_expect_error` on the static result (see :func:`run`)."""
+    props.setdefault("deform_mode", 'STATIC')
+    return bpy_helpers.run_expect_error(**props)
 
 EDITED = "was edited after Subdivision Shading"
 
@@ -91,6 +103,7 @@ def cube_with_data():
     obj.vertex_groups.new(name="Weights").add([0, 1, 2], 1.0, 'REPLACE')
     obj.shape_key_add(name="Basis")
     obj.shape_key_add(name="Up").data[0].co.z += 1.0
+    obj.subdivision_shading.deform_mode = 'STATIC'  # Live and Apply: the static result
     return obj
 
 

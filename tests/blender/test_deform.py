@@ -212,11 +212,27 @@ def test_the_output_keeps_no_helper_attribute(addon):
 
 # --- which objects follow ---------------------------------------------------------------
 
-def test_static_stays_the_default_and_subdivides_the_mesh_itself(addon):
+def test_static_subdivides_the_mesh_itself(addon):
     obj = add_rigged_cylinder()
-    run(levels=1)
+    run(levels=1, deform_mode='STATIC')
     assert [m.type for m in obj.modifiers] == ['ARMATURE']
     assert obj.subdivision_shading.cage != obj.data and len(obj.data.polygons) > 400
+    assert helper_data() == ([], [], [])
+
+
+def test_auto_is_the_default_so_a_rigged_object_follows(addon):
+    obj = add_rigged_cylinder()
+    run(levels=1)
+    assert obj.subdivision_shading.deform_mode == 'AUTO'
+    assert [m.type for m in obj.modifiers] == ['ARMATURE', 'NODES']
+    assert obj.subdivision_shading.cage == obj.data  # the mesh stays the cage
+    assert_follows(obj, levels=1)
+
+
+def test_auto_leaves_an_object_without_deformers_static(addon):
+    cube = add_cube()
+    run(levels=1)
+    assert len(cube.modifiers) == 0 and len(cube.data.polygons) == 24
     assert helper_data() == ([], [], [])
 
 

@@ -616,7 +616,7 @@ def test_shape_keys_are_subdivided_through_the_same_stencils(addon):
     up.data.foreach_get("co", cage)
     mesh = obj.data
     cv, fo = corner_verts(mesh), face_offsets(mesh)
-    run(levels=2)
+    run(levels=2, deform_mode='STATIC')  # the static result (Auto would follow the keys)
     blocks = obj.data.shape_keys.key_blocks
     assert [kb.name for kb in blocks] == ["Basis", "Up"]
     assert blocks["Up"].value == pytest.approx(0.7) and blocks["Up"].slider_max == 2.0

@@ -49,17 +49,25 @@ def test_no_panel_label_is_longer_than_the_sidebar_shows(addon):
     assert labels and max(len(label) for label in labels) <= LABEL_CHARACTERS
 
 
-def test_an_armature_modifier_is_warned_about_in_the_panel(addon):
+def test_an_armature_modifier_is_warned_about_in_the_panel_when_static(addon):
     obj = add_cube()
     obj.modifiers.new("Armature", 'ARMATURE')
+    obj.subdivision_shading.deform_mode = 'STATIC'
     assert any(label.startswith("Deformed") for label in draw_panel().labels)
 
 
-def test_a_shape_key_is_warned_about_in_the_panel(addon):
+def test_a_shape_key_is_warned_about_in_the_panel_when_static(addon):
     obj = add_cube()
     obj.shape_key_add(name="Basis")
     obj.shape_key_add(name="Smile")
+    obj.subdivision_shading.deform_mode = 'STATIC'
     assert any(label.startswith("Deformed") for label in draw_panel().labels)
+
+
+def test_a_deformed_object_is_not_warned_about_with_the_default_auto(addon):
+    obj = add_cube()
+    obj.modifiers.new("Armature", 'ARMATURE')
+    assert not any(label.startswith("Deformed") for label in draw_panel().labels)
 
 
 def test_a_plain_cube_has_no_warning(addon):
