@@ -241,7 +241,7 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
             scale = np.where(both[x], 0.5, 1.0) * keep[x]
             _add_extraordinary(b, topo, rows[inner[x]], hh[x], scale)
 
-        level.stencil = b.build()
+        level.stencil = b.build(blocks=True)  # applied: laid out for threads now
         if edge_sharpness is not None or vertex_sharpness is not None:
             VertexMix(topo, edge_sharpness, vertex_sharpness).pass_down(level, topo)
     return level

@@ -136,6 +136,6 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
 
         mix.add_crease_and_corner_masks(b, topo)
 
-        level.stencil = b.build()
+        level.stencil = b.build(blocks=True)  # applied: laid out for threads now
         mix.pass_down(level, topo)
     return level

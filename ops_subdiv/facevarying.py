@@ -22,10 +22,9 @@ way :mod:`.refinement` derives the connectivity.
 
 import numpy as np
 
-from . import threads
+from . import stencils, threads
 from .loop import loop_beta
 from .refinement import uniform_face_size
-from .stencils import MIN_ENTRIES_PER_THREAD
 from .topology import INDEX
 
 UV_SMOOTH = ("NONE", "PRESERVE_BOUNDARIES")
@@ -269,7 +268,7 @@ def limit_level(topo, ids, values):
         return np.bincount(inner_ids, weights=share[inner], minlength=n_ids)
 
     width = values.shape[1]
-    together = threads.threads_for(ids.size * width, MIN_ENTRIES_PER_THREAD) > 1
+    together = threads.threads_for(ids.size * width, stencils.MIN_ENTRIES_PER_THREAD) > 1
     for k, column_sums in enumerate(threads.run(column, range(width)) if together
                                     else map(column, range(width))):
         sums[:, k] = column_sums

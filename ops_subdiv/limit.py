@@ -50,7 +50,7 @@ from .creases import CORNER, CREASE, SHARPNESS_INFINITE, SMOOTH, vertex_rules
 from .loop import loop_beta
 from .normals import normalize, vertex_normals_checked
 from .schemes import SCHEMES
-from .stencils import StencilBuilder, StencilTable
+from .stencils import StencilBuilder, table_from_pieces
 from .topology import INDEX, Topology
 
 #: The schemes whose vertices move to a limit (Butterfly interpolates).
@@ -191,7 +191,7 @@ class LimitStencils:
             b.add(src[take], dst[take], 1.0 / 6.0)
         rows = np.flatnonzero(rule == CORNER)
         b.add(rows, rows, 1.0)
-        return b.build()
+        return b.build(blocks=True)  # applied: laid out for threads now
 
     # -- darts and semi-sharp vertices: refined on ---------------------------
     @cached_property
@@ -288,10 +288,10 @@ class LimitStencils:
         take = keep[table.rows]
         used = ring >= 0
         rows = np.broadcast_to(verts[:, None], ring.shape)[used]
-        return StencilTable(np.concatenate([table.rows[take], rows]),
-                            np.concatenate([table.cols[take], ring[used]]),
-                            np.concatenate([table.weights[take], masks[which][used]]),
-                            table.n_rows, table.n_cols)
+        # the positions' table is applied (laid out for threads now); the tangents' maybe not
+        return table_from_pieces([table.rows[take], rows], [table.cols[take], ring[used]],
+                                 [table.weights[take], masks[which][used]],
+                                 table.n_rows, table.n_cols, None if which == 0 else 1)
 
     # -- tangents and normals ----------------------------------------------
     @cached_property

@@ -99,6 +99,6 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
         b.add(rows, opp[:, 0], wing)
         b.add(rows, opp[:, 1], wing)
 
-        level.stencil = b.build()
+        level.stencil = b.build(blocks=True)  # applied: laid out for threads now
         mix.pass_down(level, topo)
     return level

@@ -11,6 +11,7 @@ depend on the tables and the settings but not on the positions.
 
 import numpy as np
 
+from . import stencils, threads
 from .cleanup import clean
 from .clock import Clock
 from .creases import crease_sharpness
@@ -52,7 +53,9 @@ class Plan:
         Filled with seconds per phase: ``'topology'`` (clean-up, the input's
         connectivity and every level's split) and ``'stencils'`` (the
         scheme's masks as tables) and, with ``use_limit_surface``,
-        ``'limit_stencils'`` (the limit masks of the finest level).
+        ``'limit_stencils'`` (the limit masks of the finest level; on a large
+        mesh with more than one thread they are built beside the evaluation,
+        so this phase overlaps ``'positions'`` and ``'normals'``).
 
     Attributes
     ----------
@@ -113,9 +116,16 @@ class Plan:
             if cut.any():
                 self.sharp = CutMesh(self, cut, settings, clock)
         self._limits = {}
+        self._limits_job = None
         if settings.use_limit_surface and self.has_limit:
-            with clock("limit_stencils"):  # one more table at the finest level (and the cut mesh's)
-                self.limit_stencils(), self.normal_limit_stencil()
+            # one more table at the finest level (and the cut mesh's); on a large mesh it
+            # is built by a pool thread while the caller pushes positions and normals
+            # through the levels (the first limit_stencils() call waits for it)
+            grain = stencils.MIN_ENTRIES_PER_THREAD
+            if threads.threads_for(self.final.n_corners, grain) > 1:
+                self._limits_job = threads.pool().submit(self._build_limits, timings)
+            else:
+                self._build_limits(timings)
 
     def normal_space(self, depth):
         """Where the normals of level ``depth`` live (cut along sharp edges, or not).
@@ -171,6 +181,20 @@ class Plan:
         -------
         LimitStencils
         """
+        job = self._limits_job
+        if job is not None:  # being built beside the evaluation: wait for it
+            self._limits_job = None
+            job.result()
+        return self._limit_stencils_now(cut)
+
+    def _build_limits(self, timings):
+        """Build the limit tables of the positions and the normals (a clock of its
+        own: it may run in a pool thread beside the caller's)."""
+        with Clock(timings)("limit_stencils"):
+            self._limit_stencils_now(False), self._limit_stencils_now(True)
+
+    def _limit_stencils_now(self, cut):
+        """:meth:`limit_stencils`, built here if not yet."""
         cut = cut and self.sharp is not None
         if cut not in self._limits:
             levels = self.sharp.levels if cut else self.levels

@@ -233,15 +233,25 @@ class StencilBuilder:
         self._cols.append(cols)
         self._weights.append(weights)
 
-    def build(self):
-        """The collected entries as a :class:`StencilTable` (laid out in row blocks
-        on its first threaded :meth:`~StencilTable.apply`, not here: many a table is
-        never applied, or in one thread)."""
+    def build(self, blocks=False):
+        """The collected entries as a :class:`StencilTable`.
+
+        Parameters
+        ----------
+        blocks : bool
+            Lay the entries out in row blocks now, in place of their plain
+            concatenation (:func:`table_from_pieces`), if the table is large
+            enough for threads: for a table that will be applied (a level's
+            scheme table, the limit positions).  That costs about 1.5x the
+            concatenation; without it, a table is laid out on its first
+            threaded :meth:`~StencilTable.apply` (the concatenation and the
+            layout, about 2.5x), and a table never applied costs nothing more.
+        """
         if not self._rows:
             empty = np.zeros(0, dtype=INDEX)
             return StencilTable(empty, empty, np.zeros(0), self.n_rows, self.n_cols)
-        return StencilTable(np.concatenate(self._rows), np.concatenate(self._cols),
-                            np.concatenate(self._weights), self.n_rows, self.n_cols)
+        return table_from_pieces(self._rows, self._cols, self._weights, self.n_rows,
+                                 self.n_cols, None if blocks else 1)
 
 
 def table_from_pieces(rows, cols, weights, n_rows, n_cols, parts=None):

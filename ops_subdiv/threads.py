@@ -106,8 +106,12 @@ def run(fn, items):
     """``[fn(item) for item in items]``, the calls side by side on the pool.
 
     One item, :func:`max_threads` of 1, or a call from inside a pool thread:
-    the calls run here, in order.  The first exception raised by a call is
-    raised here, after every call has ended.
+    the calls run here, in order.  Otherwise every item but the first is
+    offered to the pool and the calling thread works through the items too,
+    taking any that no pool thread has started: it never waits for an item
+    that is still queued (behind other work of the pool), only for items being
+    worked on.  The first exception raised by a call is raised here, after
+    every call has ended.
 
     Parameters
     ----------
@@ -122,23 +126,46 @@ def run(fn, items):
     items = list(items)
     if len(items) <= 1 or max_threads() == 1 or in_pool_thread():
         return [fn(item) for item in items]
-    futures = [pool().submit(fn, item) for item in items[1:]]
-    results = []
-    error = None
-    _local.worker = True  # the calling thread takes a share too, as a pool thread would
+    n = len(items)
+    results, errors = [None] * n, [None] * n
+    taken = [False] * n
+    done = [threading.Event() for _ in range(n)]
+    lock = threading.Lock()
+
+    def take(i):
+        with lock:
+            if taken[i]:
+                return False
+            taken[i] = True
+            return True
+
+    def work(i):
+        try:
+            results[i] = fn(items[i])
+        except BaseException as e:  # noqa: BLE001 - raised by the caller, below
+            errors[i] = e
+        finally:
+            done[i].set()
+
+    def offered(i):
+        if take(i):
+            work(i)
+
+    executor = pool()
+    for i in range(1, n):
+        executor.submit(offered, i)
+    _local.worker = True  # the calling thread works as a pool thread would
     try:
-        results.append(fn(items[0]))
-    except BaseException as e:  # noqa: BLE001 - raised below, after the others
-        error = e
+        for i in range(n):
+            if take(i):
+                work(i)
     finally:
         _local.worker = False
-    for f in futures:
-        try:
-            results.append(f.result())
-        except BaseException as e:  # noqa: BLE001
-            error = error or e
-    if error is not None:
-        raise error
+    for event in done:
+        event.wait()
+    for error in errors:
+        if error is not None:
+            raise error
     return results
 
 
