@@ -443,8 +443,9 @@ def test_a_run_with_nothing_to_change_leaves_the_depsgraph_settled(addon, with_g
     bpy.app.handlers.depsgraph_update_post.append(handler)
     try:
         # no keyword arguments: on Blender 4.2 setting an operator property that has
-        # an update callback is itself a depsgraph update (levels=2 is the default)
-        run()
+        # an update callback is itself a depsgraph update (levels=2 is the default; a
+        # cube has no deformers, so the default Auto is the static result)
+        bpy_helpers.run()
         bpy.context.view_layer.update()
     finally:
         bpy.app.handlers.depsgraph_update_post.remove(handler)
