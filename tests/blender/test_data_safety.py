@@ -434,7 +434,7 @@ def test_a_run_with_nothing_to_change_leaves_the_depsgraph_settled(addon, with_g
     obj = add_cube()
     if with_groups:
         obj.vertex_groups.new(name="Weights").add([0, 1], 1.0, 'REPLACE')
-    run(levels=2)
+    bpy_helpers.run(levels=2)  # the default Auto both times (the stored settings stay)
     bpy.context.view_layer.update()
     fired = []
 
