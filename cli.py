@@ -575,6 +575,10 @@ def process(conversion, request, say):
         say(f"note: {note}")
     faces_in = count_faces(objects, sources=True)
     read_time = time.perf_counter() - start
+    if faces_in == 0:
+        where = f"'{conversion.source}'" if conversion.source is not None else "the open file"
+        raise InputError(f"nothing to subdivide: {where} has "
+                         f"{_plural(len(objects), 'mesh object')} but no face")
     found = f"{_plural(len(objects), 'object')} ({faces_in} faces)"
     if conversion.source is not None:
         found += f" read in {read_time:.2f} s"

@@ -673,6 +673,18 @@ def test_a_glob_pattern_matching_nothing_fails_with_its_own_message(cli, capsys,
     assert f"subdivision_shading: [1/1] {pattern}: error: no file matches this pattern" in lines
 
 
+def test_a_file_without_faces_fails_with_the_commands_own_message(cli, capsys, tmp_path):
+    points = tmp_path / "points.obj"
+    points.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\n")
+    out = tmp_path / "out.obj"
+    assert cli.execute([str(points), "-o", str(out)]) == 1
+    lines = error_lines(capsys.readouterr().err)
+    assert (f"subdivision_shading: [1/1] {points}: error: nothing to subdivide: '{points}' "
+            f"has 1 mesh object but no face") in lines
+    assert not any("selected" in line for line in lines)  # not the operator's wording
+    assert not out.exists()
+
+
 def test_loop_one_level_on_a_cube_gives_48_triangles(cli, tmp_path):
     out = tmp_path / "out.obj"
     code = cli.execute(["--scheme", "LOOP", "--levels", "1", "-o", str(out),
