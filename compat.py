@@ -5,18 +5,35 @@ Custom normals
     ``custom_normal``; a ``FLOAT_VECTOR`` attribute on the ``POINT`` domain
     stores the exact float normals.  Blender 4.2 - 4.4 only have the compressed
     corner layer set by ``Mesh.normals_split_custom_set_from_vertices``
-    (about half a degree of error).  The choice is made by feature, once per
+    (quantised: at most 0.13 degree from the asked normals, measured on a
+    subdivided Suzanne).  The choice is made by feature, once per
     session, on a small temporary mesh: the attribute is written, and if
     Blender does not take it as custom normals (``Mesh.has_custom_normals``
     stays False) the older function is used.  (The test needs a mesh of its
     own: a mesh that already has the old corner layer reports custom normals
     whatever the attribute does.)
 
+    The older functions take their argument as a Python sequence of
+    sequences: Blender reads it item by item, twice (a check, then a copy).
+    An (n, 3) numpy array costs a row view and a numpy scalar per read; a list
+    of lists of Python floats (``ndarray.tolist()``) is read several times
+    faster, and built fast when the cyclic garbage collector is paused (n new
+    lists would set it off many times).  Measured by
+    ``benchmarks/bench_custom_normals.py`` on bpy 4.2 and Blender 4.3.2: the
+    call with its argument made about 10-20% faster (126k to 504k vertices;
+    2-22% in single runs on a loaded machine), the stored normals bit for bit
+    the same (float32 values pass through Python floats exactly).  The list
+    lives for the call only: about 150 bytes per normal (77 MB for 504k
+    vertices).  Blender's own work (the corner fans and their encoding) is
+    the rest of the call, and no argument avoids it.
+
 Normals
     ``Mesh.corner_normals`` and ``Mesh.vertex_normals`` exist in every
     supported version; they are read here so that a future change has one
     place to go.
 """
+
+import gc
 
 import bpy
 import numpy as np
@@ -141,6 +158,23 @@ def _set_custom_normal_attribute(mesh, normals, domain='POINT'):
     return True
 
 
+def _as_lists(normals):
+    """A (n, 3) float32 array as a list of n lists of 3 Python floats.
+
+    The argument Blender 4.2 - 4.4's custom-normal functions read fastest
+    (see the module's docstring).  The garbage collector is paused while the
+    lists are made: ``tolist`` runs no Python code and holds the GIL, so
+    nothing else sees the pause, and the lists hold only floats (no cycle).
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return normals.tolist()
+    finally:
+        if enabled:
+            gc.enable()
+
+
 def set_custom_normals(mesh, vertex_normals):
     """Give the mesh one custom normal per vertex.
 
@@ -153,7 +187,7 @@ def set_custom_normals(mesh, vertex_normals):
     """
     normals = np.ascontiguousarray(vertex_normals, dtype=np.float32)
     if not _set_custom_normal_attribute(mesh, normals):
-        mesh.normals_split_custom_set_from_vertices(normals)
+        mesh.normals_split_custom_set_from_vertices(_as_lists(normals.reshape(-1, 3)))
 
 
 def set_custom_corner_normals(mesh, corner_normals):
@@ -167,4 +201,4 @@ def set_custom_corner_normals(mesh, corner_normals):
     """
     normals = np.ascontiguousarray(corner_normals, dtype=np.float32)
     if not _set_custom_normal_attribute(mesh, normals, 'CORNER'):
-        mesh.normals_split_custom_set(normals)
+        mesh.normals_split_custom_set(_as_lists(normals.reshape(-1, 3)))
