@@ -187,6 +187,10 @@ check(restore.get("faces_restored") and restore.get("faces") == setup.get("faces
       pick(restore, "faces", "vertices", "positions_equal_original", "cage", "meshes",
            "custom_normals", "last_operator"))
 
+check(restore.get("status") == "",
+      "13 Restore cleared the Live status line (it told of the result Restore removed)",
+      pick(restore, "status", "live"))
+
 subs = reports.get("14_sub_panels", {})
 sections = ["subdivision", "normals", "blend", "viewport"]
 check(sorted(subs.get("headers") or {}) == sorted(sections)

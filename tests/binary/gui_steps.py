@@ -799,6 +799,7 @@ def live_steps(original, live, levels_xy, rest):
             followed = yield from wait_faces(lambda f: f == level1, 8)
     report("11_live_levels", {**info, "faces_followed": followed, "live": props.live,
                               "levels": props.levels, **mesh_state(store_as="live_after")})
+    STATE["live_status"] = props.status  # measured in step 14 (Restore clears it)
     yield from act(f"move {vx} {vy}", "sync")
     yield from shot("11_live_levels_1")
 
@@ -966,6 +967,12 @@ def sub_panel_step(live, rest):
                     inside, outside = (middle, outside) if value == path else (inside, middle)
                 edges.append(inside)
             levels = {"left": edges[0], "right": edges[1], "resolution": 1}
+    # Restore (step 13) cleared the Live status with the result it told of; the fit of
+    # a real status line is measured too, so the one step 11 showed is put back by
+    # script now that the sub-panels are open (display only: no setting, no mesh; the
+    # status lines lie below Apply, so the Levels field measured above stays put)
+    if not props.status and STATE.get("live_status"):
+        props.status = STATE["live_status"]
     yield from act(f"move {vx} {vy}", "sync")  # no button highlighted, no tooltip
     info["fit"] = label_fit(levels) if levels else None
     info["settings_unchanged"] = settings_of(props) == settings_before
