@@ -29,8 +29,8 @@ from .topology import INDEX
 
 #: The least entries per thread for threads to pay in :meth:`StencilTable.apply`:
 #: below it a table is applied in one thread.  Measured on a 2-core machine
-#: (``benchmarks/probe_gil.py --apply``): two threads break even near 60k entries
-#: of an (n, 3) apply, and win 1.3x at 250k, 1.6x from 1M.
+#: (``benchmarks/probe_gil.py --apply``, an (n, 3) apply): two threads lose below
+#: about 150k entries (0.75x at 100k), win 1.2x at 200k, 1.4x at 1M, 1.5x at 4.7M.
 MIN_ENTRIES_PER_THREAD = 100_000
 
 #: Every this many entries, one row is sampled to place the row blocks'
