@@ -275,7 +275,7 @@ def table_from_pieces(rows, cols, weights, n_rows, n_cols, parts=None):
     n_rows, n_cols : int
     parts : int, optional
         Blocks; by default as many as threads pay for
-        (:func:`.threads.threads_for`).  1: the plain concatenation.
+        (:func:`.threads.blocks_for`).  1: the plain concatenation.
 
     Returns
     -------
@@ -283,8 +283,8 @@ def table_from_pieces(rows, cols, weights, n_rows, n_cols, parts=None):
         With :attr:`StencilTable.blocks` set when ``parts`` > 1.
     """
     nnz = sum(r.size for r in rows)
-    if parts is None:
-        parts = threads.threads_for(nnz, MIN_ENTRIES_PER_THREAD)
+    if parts is None:  # also in a pool thread (the limit tables): laid out for later applies
+        parts = threads.blocks_for(nnz, MIN_ENTRIES_PER_THREAD)
     if parts <= 1:
         return StencilTable(np.concatenate(rows), np.concatenate(cols),
                             np.concatenate(weights), n_rows, n_cols)

@@ -102,6 +102,19 @@ def threads_for(work, grain):
     return max(1, min(max_threads(), int(work) // max(1, int(grain))))
 
 
+def blocks_for(work, grain):
+    """How many blocks to cut ``work`` units into for :func:`threads_for` threads,
+    also inside a pool thread (which works them itself, but lays them out for
+    the threads of a later call).
+
+    Returns
+    -------
+    int
+        1 to :func:`max_threads`.
+    """
+    return max(1, min(max_threads(), int(work) // max(1, int(grain))))
+
+
 def run(fn, items):
     """``[fn(item) for item in items]``, the calls side by side on the pool.
 
@@ -200,4 +213,4 @@ def even_bounds(n, parts):
 
 
 __all__ = ["max_threads", "set_max_threads", "cpu_count", "pool", "run", "run_blocks",
-           "threads_for", "even_bounds", "in_pool_thread"]
+           "threads_for", "blocks_for", "even_bounds", "in_pool_thread"]

@@ -15,7 +15,7 @@ import objfile
 import pytest
 
 from meshes import DATA, bowtie, flower, read_obj, triangulated
-from ops_subdiv import StencilTable, subdivide
+from ops_subdiv import Plan, Settings, StencilTable, subdivide
 from ops_subdiv import stencils, threads
 
 COUNTS = (2, 3, 7)
@@ -159,6 +159,13 @@ def test_creased_nonmanifold_mesh_is_bit_identical_to_one_thread(small_blocks, n
 def test_large_tables_are_laid_out_in_one_block_per_thread(small_blocks, scheme):
     result = run_case(scheme, 3)
     assert all(len(t.blocks[0]) == 4 for t in tables_of(result) if t.nnz > 3 * 64)
+
+
+def test_limit_tables_built_beside_the_levels_are_laid_out_for_the_threads(small_blocks):
+    p, cv, fo, _ = spot_uv()  # built by a pool thread, before any apply
+    table = with_threads(
+        2, lambda: Plan(p.shape[0], cv, fo, Settings(levels=2)).limit_stencils().position)
+    assert len(table.blocks[0]) == 3
 
 
 def test_tables_below_the_threshold_are_applied_in_one_thread():
