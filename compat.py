@@ -19,10 +19,11 @@ Custom normals
     of lists of Python floats (``ndarray.tolist()``) is read several times
     faster, and built fast when the cyclic garbage collector is paused (n new
     lists would set it off many times).  Measured by
-    ``benchmarks/bench_custom_normals.py`` on bpy 4.2 and Blender 4.3.2: the
-    call with its argument made about 10-20% faster (126k to 504k vertices;
-    2-22% in single runs on a loaded machine), the stored normals bit for bit
-    the same (float32 values pass through Python floats exactly).  The list
+    ``benchmarks/bench_custom_normals.py`` on bpy 4.2 and Blender 4.3.2
+    (126k and 504k faces): the call with its argument 13-39% faster for one
+    normal per vertex, 22-31% for one per corner; ``write_mesh`` 8-19%
+    faster.  The stored normals are bit for bit the same (float32 values
+    pass through Python floats exactly).  The list
     lives for the call only: about 150 bytes per normal (77 MB for 504k
     vertices).  Blender's own work (the corner fans and their encoding) is
     the rest of the call, and no argument avoids it.
