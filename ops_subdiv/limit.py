@@ -168,10 +168,11 @@ class LimitStencils:
         n = topo.vert_face_count.astype(np.float64)
         if self.scheme == "CATMULL_CLARK":
             # Halstead et al. 1993; OpenSubdiv's Scheme<CATMARK>::assignSmoothLimitMask
-            face_w = 1.0 / (n * (n + 5.0))
-            face_w[n == 4] = 1.0 / 36.0
-            edge_w = np.where(n == 4, 1.0 / 9.0, 4.0 * face_w)
-            vert_w = np.where(n == 4, 4.0 / 9.0, 1.0 - n * (edge_w + face_w))
+            with np.errstate(divide="ignore", invalid="ignore"):  # n = 0: a vertex in no
+                face_w = 1.0 / (n * (n + 5.0))                   # face, not a SMOOTH row
+                face_w[n == 4] = 1.0 / 36.0
+                edge_w = np.where(n == 4, 1.0 / 9.0, 4.0 * face_w)
+                vert_w = np.where(n == 4, 4.0 / 9.0, 1.0 - n * (edge_w + face_w))
         else:  # Loop 1987: chi = 1 / (n + 3 / (8 beta))
             with np.errstate(divide="ignore", invalid="ignore"):
                 edge_w = 1.0 / (n + 3.0 / (8.0 * loop_beta(np.maximum(n, 1))))
