@@ -24,6 +24,7 @@ from bpy_helpers import NEW_CUSTOM_NORMALS, add_cube, run, select_only
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "docs"))
 from _rig import add_rigged_cylinder  # noqa: E402  (shared with the export test and the figure)
+from _rig import mesh_arrays as rig_arrays  # noqa: E402
 
 pytestmark = pytest.mark.usefixtures("clean_scene")
 
@@ -74,14 +75,7 @@ CASES = {"armature": add_rigged_cylinder, "shape key": add_sphere_with_shape_key
 
 def evaluated(obj):
     """Positions, corner normals and corner vertices of the object as evaluated."""
-    mesh = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
-    p = np.empty(len(mesh.vertices) * 3, np.float32)
-    mesh.vertices.foreach_get("co", p)
-    n = np.empty(len(mesh.loops) * 3, np.float32)
-    mesh.corner_normals.foreach_get("vector", n)
-    cv = np.empty(len(mesh.loops), np.int32)
-    mesh.loops.foreach_get("vertex_index", cv)
-    return p.reshape(-1, 3), n.reshape(-1, 3), cv
+    return rig_arrays(obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data)
 
 
 def ideal(obj, **settings):
