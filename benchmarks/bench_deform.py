@@ -32,6 +32,9 @@ import time
 import bpy
 import numpy as np
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs"))
+import _rig  # noqa: E402  (the rig tests' cylinder)
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -52,17 +55,9 @@ def select_only(obj):
     bpy.context.view_layer.objects.active = obj
 
 
-def cylinder_mesh(segments=32, rings=24, radius=0.5, height=4.0):
-    verts = [(radius * math.cos(2 * math.pi * i / segments),
-              radius * math.sin(2 * math.pi * i / segments), height * j / rings)
-             for j in range(rings + 1) for i in range(segments)]
-    faces = [(j * segments + i, j * segments + (i + 1) % segments,
-              (j + 1) * segments + (i + 1) % segments, (j + 1) * segments + i)
-             for j in range(rings) for i in range(segments)]
-    faces += [tuple(reversed(range(segments))), tuple(rings * segments + i for i in range(segments))]
-    mesh = bpy.data.meshes.new("Cylinder")
-    mesh.from_pydata(verts, [], faces)
-    return mesh
+def cylinder_mesh():
+    """The rig tests' capped cylinder (docs/_rig.py), finer: 32 segments, 24 rings."""
+    return _rig.cylinder_mesh("Cylinder", segments=32, rings=24)
 
 
 def character_mesh():
