@@ -26,33 +26,17 @@ import math
 import os
 import statistics
 import sys
-import tempfile
 import time
 
 import bpy
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs"))
-import _rig  # noqa: E402  (the rig tests' cylinder)
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def import_addon():
-    """This checkout as the package ``subdivision_shading``, registered."""
-    folder = tempfile.mkdtemp(prefix="subdivision_shading_bench_")
-    os.symlink(ROOT, os.path.join(folder, "subdivision_shading"))
-    sys.path.insert(0, folder)
-    import subdivision_shading
-    subdivision_shading.register()
-    return subdivision_shading
-
-
-def select_only(obj):
-    bpy.context.view_layer.update()
-    for other in bpy.context.view_layer.objects:
-        other.select_set(other == obj)
-    bpy.context.view_layer.objects.active = obj
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "docs"))
+sys.path.insert(0, HERE)
+import _rig  # noqa: E402  (the rig tests' cylinder and selection)
+from _rig import select_only  # noqa: E402
+from bench_blender import import_addon  # noqa: E402  (this checkout, registered)
 
 
 def cylinder_mesh():
