@@ -1,11 +1,14 @@
 """Helpers of the Blender-side tests: make objects, run the operator, read mesh arrays."""
 
+import os
 import types
 
 import bpy  # before numpy
 
 import numpy as np
 import pytest
+from meshes import DATA, read_obj
+from objfile import faces_of, read_obj_uv
 
 #: Blender 4.5+ stores custom normals as exact floats (compat.py).
 NEW_CUSTOM_NORMALS = bpy.app.version >= (4, 5, 0)
@@ -66,19 +69,57 @@ def mesh_arrays(mesh):
             face_offsets(mesh))
 
 
-def subsurf_arrays(obj, levels, **modifier_settings):
-    """Blender's Subdivision Surface modifier on ``obj`` (added, evaluated, removed): the
-    evaluated mesh as :func:`mesh_arrays`.  ``modifier_settings`` are set on the modifier
-    (e.g. ``use_limit_surface=False``); the others keep Blender's defaults."""
+def data_object(name, uv=False):
+    """An object (linked to the scene, not selected) with the mesh of an OBJ file in
+    tests/data.
+
+    Returns
+    -------
+    obj : bpy.types.Object
+        With ``uv``, the file's UVs as the corner UV map "UV", and then also the file's
+        ``(positions, corner_verts, face_offsets, uv)`` after it.
+    """
+    if uv:
+        p, cv, fo, corner_uv = read_obj_uv(os.path.join(DATA, name))
+    else:
+        p, cv, fo = read_obj(name)
+    mesh = bpy.data.meshes.new(name)
+    mesh.from_pydata(p.tolist(), [], faces_of(cv, fo))
+    if uv:
+        mesh.uv_layers.new(name="UV")
+        mesh.attributes["UV"].data.foreach_set("vector", corner_uv.astype(np.float32).ravel())
+    obj = bpy.data.objects.new(name, mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    return (obj, p, cv, fo, corner_uv) if uv else obj
+
+
+def _subsurf(obj, levels, read, **modifier_settings):
+    """``read(evaluated mesh)`` with Blender's Subdivision Surface modifier on ``obj``
+    (added, evaluated, removed).  ``modifier_settings`` are set on the modifier; the
+    others keep Blender's defaults."""
     mod = obj.modifiers.new("oracle", "SUBSURF")
     mod.levels = levels
     for name, value in modifier_settings.items():
         setattr(mod, name, value)
     evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    out = mesh_arrays(evaluated.to_mesh())
-    evaluated.to_mesh_clear()
-    obj.modifiers.remove(mod)
-    return out
+    try:
+        return read(evaluated.to_mesh())
+    finally:
+        evaluated.to_mesh_clear()
+        obj.modifiers.remove(mod)
+
+
+def subsurf_arrays(obj, levels, **modifier_settings):
+    """Blender's Subdivision Surface modifier on ``obj``: the evaluated mesh as
+    :func:`mesh_arrays` (e.g. ``use_limit_surface=False``)."""
+    return _subsurf(obj, levels, mesh_arrays, **modifier_settings)
+
+
+def subsurf_uv_difference(obj, result, result_uv, levels, **modifier_settings):
+    """Blender's Subdivision Surface modifier on a :func:`data_object` with UVs: the
+    largest difference of its corner UVs from the engine's (:func:`worst_corner_uv_difference`)."""
+    return _subsurf(obj, levels, lambda mesh: worst_corner_uv_difference(result, result_uv, mesh),
+                    **modifier_settings)
 
 
 def nearest_index(ours, theirs):

@@ -10,11 +10,9 @@ import numpy as np
 import pytest
 from mathutils.kdtree import KDTree
 
-import os
 
-from bpy_helpers import mesh_arrays, nearest_index, subsurf_arrays, worst_corner_uv_difference
-from meshes import DATA, read_obj
-from objfile import faces_of, read_obj_uv
+from bpy_helpers import (data_object, mesh_arrays, nearest_index, subsurf_arrays,
+                         subsurf_uv_difference)
 from subdivision_shading.ops_subdiv import subdivide
 
 
@@ -24,13 +22,6 @@ def blender_subsurf(obj, levels, boundary_smooth):
                           boundary_smooth=boundary_smooth)
 
 
-def obj_from_file(name):
-    p, cv, fo = read_obj(name)
-    mesh = bpy.data.meshes.new(name)
-    mesh.from_pydata(p.tolist(), [], faces_of(cv, fo))
-    obj = bpy.data.objects.new(name, mesh)
-    bpy.context.scene.collection.objects.link(obj)
-    return obj
 
 
 def primitive(kind):
@@ -43,10 +34,10 @@ MESHES = {
     "suzanne": lambda: primitive("monkey"),                            # quads + tris, open
     "grid": lambda: primitive("grid"),                                 # open, 4 corners
     "cylinder": lambda: primitive("cylinder"),                         # 32-gon caps
-    "hexaSphere": lambda: obj_from_file("hexaSphere.obj"),             # n-gons only
-    "mixedFaring": lambda: obj_from_file("mixedFaring.obj"),           # open, mixed n-gons
-    "catmark_fvar_bound1": lambda: obj_from_file("catmark_fvar_bound1.obj"),
-    "hand_lowres": lambda: obj_from_file("hand_lowres.obj"),           # open triangles
+    "hexaSphere": lambda: data_object("hexaSphere.obj"),             # n-gons only
+    "mixedFaring": lambda: data_object("mixedFaring.obj"),           # open, mixed n-gons
+    "catmark_fvar_bound1": lambda: data_object("catmark_fvar_bound1.obj"),
+    "hand_lowres": lambda: data_object("hand_lowres.obj"),           # open triangles
 }
 
 
@@ -83,35 +74,20 @@ def test_boundary_smooth_settings_give_different_corners(clean_scene):
 
 
 
-def uv_object(name):
-    p, cv, fo, uv = read_obj_uv(os.path.join(DATA, name))
-    mesh = bpy.data.meshes.new(name)
-    mesh.from_pydata(p.tolist(), [], faces_of(cv, fo))
-    mesh.uv_layers.new(name="UV")
-    mesh.attributes["UV"].data.foreach_set("vector", uv.astype(np.float32).ravel())
-    obj = bpy.data.objects.new(name, mesh)
-    bpy.context.scene.collection.objects.link(obj)
-    return obj, p, cv, fo, uv
-
-
 @pytest.mark.parametrize("uv_smooth", ["PRESERVE_BOUNDARIES", "NONE"])
 @pytest.mark.parametrize("levels", [1, 2, 3])
 @pytest.mark.parametrize("name", ["catmark_fvar_bound1.obj", "spot_control_mesh.obj"])
 def test_catmull_clark_uvs_match_blenders_subsurf(clean_scene, name, levels, uv_smooth):
-    obj, p, cv, fo, uv = uv_object(name)
+    obj, p, cv, fo, uv = data_object(name, uv=True)
     ours = subdivide(p, cv, fo, levels=levels, use_limit_surface=False)
     our_uv = ours.interpolate_corners(uv, uv_smooth)
-    mod = obj.modifiers.new("oracle", "SUBSURF")
-    mod.levels, mod.use_limit_surface, mod.use_creases = levels, False, False
-    mod.uv_smooth = uv_smooth
-    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    worst = worst_corner_uv_difference(ours, our_uv, evaluated.to_mesh())
-    evaluated.to_mesh_clear()
+    worst = subsurf_uv_difference(obj, ours, our_uv, levels, use_limit_surface=False,
+                                  use_creases=False, uv_smooth=uv_smooth)
     assert worst < 1e-5
 
 
 def test_uv_smooth_modes_differ_inside_uv_islands(clean_scene):
-    _, p, cv, fo, uv = uv_object("spot_control_mesh.obj")
+    _, p, cv, fo, uv = data_object("spot_control_mesh.obj", uv=True)
     r = subdivide(p, cv, fo, levels=2)
     gap = np.abs(r.interpolate_corners(uv, "PRESERVE_BOUNDARIES") - r.interpolate_corners(uv))
     assert gap.max() > 1e-3

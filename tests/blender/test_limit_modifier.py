@@ -23,10 +23,8 @@ import numpy as np
 import pytest
 from mathutils.kdtree import KDTree
 
-from bpy_helpers import (add_cube, mesh_arrays, nearest_index, positions, run, select_only,
-                         worst_corner_uv_difference)
-from meshes import read_obj
-from objfile import faces_of
+from bpy_helpers import (add_cube, data_object, mesh_arrays, nearest_index, positions, run,
+                         select_only, subsurf_uv_difference)
 from subdivision_shading.ops_subdiv import subdivide
 
 QUALITY = 6
@@ -62,22 +60,13 @@ def primitive(kind):
     return bpy.context.object
 
 
-def from_file(name):
-    p, cv, fo = read_obj(name)
-    mesh = bpy.data.meshes.new(name)
-    mesh.from_pydata(p.tolist(), [], faces_of(cv, fo))
-    obj = bpy.data.objects.new(name, mesh)
-    bpy.context.scene.collection.objects.link(obj)
-    return obj
-
-
 MESHES = {
     "cube": lambda: primitive("cube"),
     "suzanne": lambda: primitive("monkey"),       # open, triangles, a vertex of two faces
     "grid": lambda: primitive("grid"),            # open, four corners of one face
     "cylinder": lambda: primitive("cylinder"),    # 32-gon caps
-    "hexaSphere": lambda: from_file("hexaSphere.obj"),
-    "mixedFaring": lambda: from_file("mixedFaring.obj"),
+    "hexaSphere": lambda: data_object("hexaSphere.obj"),
+    "mixedFaring": lambda: data_object("mixedFaring.obj"),
 }
 
 
@@ -189,35 +178,17 @@ def test_shape_keys_follow_the_positions_to_the_limit(clean_scene, addon):
                                np.tile([0.0, 0.0, 0.5], (len(obj.data.vertices), 1)), atol=1e-6)
 
 
-def uv_object(name):
-    import os
-    from meshes import DATA
-    from objfile import read_obj_uv
-    p, cv, fo, uv = read_obj_uv(os.path.join(DATA, name))
-    mesh = bpy.data.meshes.new(name)
-    mesh.from_pydata(p.tolist(), [], faces_of(cv, fo))
-    mesh.uv_layers.new(name="UV")
-    mesh.attributes["UV"].data.foreach_set("vector", uv.astype(np.float32).ravel())
-    obj = bpy.data.objects.new(name, mesh)
-    bpy.context.scene.collection.objects.link(obj)
-    return obj, p, cv, fo, uv
-
-
 
 @pytest.mark.parametrize("uv_smooth", ["PRESERVE_BOUNDARIES", "NONE"])
 @pytest.mark.parametrize("levels", [1, 2])
 @pytest.mark.parametrize("name", ["catmark_fvar_bound1.obj", "spot_control_mesh.obj"])
 def test_uvs_on_the_limit_match_blenders_modifier(clean_scene, name, levels, uv_smooth):
     # the modifier evaluates UV maps at the limit too (inside islands; linear seams stay)
-    obj, p, cv, fo, uv = uv_object(name)
+    obj, p, cv, fo, uv = data_object(name, uv=True)
     ours = subdivide(p, cv, fo, levels=levels)
     our_uv = ours.interpolate_corners(uv, uv_smooth)
-    mod = obj.modifiers.new("limit", 'SUBSURF')
-    mod.levels, mod.quality, mod.use_limit_surface, mod.use_creases = levels, QUALITY, True, False
-    mod.uv_smooth = uv_smooth
-    evaluated = obj.evaluated_get(bpy.context.evaluated_depsgraph_get())
-    worst = worst_corner_uv_difference(ours, our_uv, evaluated.to_mesh())
-    evaluated.to_mesh_clear()
+    worst = subsurf_uv_difference(obj, ours, our_uv, levels, quality=QUALITY,
+                                  use_limit_surface=True, use_creases=False, uv_smooth=uv_smooth)
     assert worst < 1e-6
     if uv_smooth == "PRESERVE_BOUNDARIES":  # and the limit moved them: something to see
         refined = subdivide(p, cv, fo, levels=levels, use_limit_surface=False)
