@@ -11,7 +11,7 @@ import pytest
 from mathutils.kdtree import KDTree
 
 
-from bpy_helpers import (data_object, mesh_arrays, nearest_index, subsurf_arrays,
+from bpy_helpers import (data_object, mesh_arrays, subsurf_arrays,
                          subsurf_uv_difference)
 from subdivision_shading.ops_subdiv import subdivide
 

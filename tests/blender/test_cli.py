@@ -180,7 +180,7 @@ def surface_normal_deviation(corner_normals, own_corner_normals):
 #: been imported (a ``SpaceType`` destructor frees Python classes after Python
 #: is gone), so the child leaves with ``os._exit`` after writing its results.
 CHILD = """\
-import json, os, sys
+import json, os, resource, signal, sys
 sys.path[:0] = {paths!r}
 import bpy
 import numpy as np
@@ -205,8 +205,9 @@ os._exit(0)
 """
 
 
-def run_in_child(body):
-    """Run ``body`` (Python source) in :data:`CHILD`; fail on any error in it."""
+def run_in_child(body, expect_code=0):
+    """Run ``body`` (Python source) in :data:`CHILD`; fail unless it exits with
+    ``expect_code`` (0: no error in it)."""
     import subdivision_shading
     import textwrap
     here = os.path.dirname(os.path.abspath(__file__))
@@ -215,7 +216,7 @@ def run_in_child(body):
     code = CHILD.format(paths=paths, body=textwrap.indent(textwrap.dedent(body), "    "))
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             timeout=600)
-    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert result.returncode == expect_code, result.stdout[-3000:] + result.stderr[-3000:]
     return result
 
 

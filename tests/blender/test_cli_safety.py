@@ -12,15 +12,14 @@ importer sees it, and the messages say what happened.
 
 import os
 import signal
-import subprocess
 import sys
-import textwrap
 
 import bpy  # before numpy
 
 import pytest
 
-from test_cli import CUBE_OBJ, error_lines, n_faces, save_blend_with_cubes, write_cube
+from test_cli import (CUBE_OBJ, error_lines, n_faces, run_in_child, save_blend_with_cubes,
+                      write_cube)
 
 pytestmark = pytest.mark.usefixtures("clean_scene")
 
@@ -31,38 +30,6 @@ OLD = "old content: must survive\n"
 def cli(addon):
     from subdivision_shading import cli as module
     return module
-
-
-CHILD = """\
-import os, resource, signal, sys
-sys.path[:0] = {paths!r}
-import bpy
-import subdivision_shading
-bpy.ops.wm.read_factory_settings(use_empty=True)
-subdivision_shading.register()
-from subdivision_shading import cli
-try:
-{body}
-finally:
-    sys.stdout.flush()
-    sys.stderr.flush()
-os._exit(0)
-"""
-
-
-def child(body, expect_code=0):
-    """Run ``body`` in a fresh bpy process with the add-on registered (bpy 4.2 crashes
-    at exit once an add-on is registered, so the child leaves with ``os._exit``)."""
-    import subdivision_shading
-    here = os.path.dirname(os.path.abspath(__file__))
-    paths = [os.path.dirname(os.path.dirname(os.path.abspath(subdivision_shading.__file__))),
-             here, os.path.dirname(here), os.path.join(os.path.dirname(os.path.dirname(here)),
-                                                       "tools")]
-    code = CHILD.format(paths=paths, body=textwrap.indent(textwrap.dedent(body), "    "))
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            timeout=600)
-    assert result.returncode == expect_code, result.stdout[-3000:] + result.stderr[-3000:]
-    return result
 
 
 def command_lines(stderr):
@@ -87,7 +54,7 @@ def test_a_full_disk_fails_the_input_and_keeps_the_old_file(tmp_path, ext):
     out.parent.mkdir()
     out.write_text(OLD)
     # files may grow to 64 KB: the output of 6 levels (24,576 faces) is larger in every format
-    result = child(f"""
+    result = run_in_child(f"""
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (65536, resource.RLIM_INFINITY))
         code = cli.execute(["--levels", "6", "-o", {str(out)!r}, {str(cube)!r}])
@@ -128,7 +95,7 @@ def test_a_process_killed_while_writing_leaves_the_old_file(tmp_path, ext):
     out = tmp_path / f"out.{ext}"
     out.write_text(OLD)
     # killed once the exporter has written (into its temporary file), before anything else
-    child(f"""
+    run_in_child(f"""
         real_operator_for = cli._operator_for
 
         def operator_for(fmt, role):
@@ -147,7 +114,7 @@ def test_a_process_killed_while_writing_leaves_the_old_file(tmp_path, ext):
     assert out.read_text() == OLD
     # the next run writes the file and clears what the killed one left
     assert leftovers(tmp_path) != []
-    child(f"""
+    run_in_child(f"""
         assert cli.execute(["-o", {str(out)!r}, {str(cube)!r}]) == 0
     """)
     assert out.read_bytes() != OLD.encode() and leftovers(tmp_path) == []
@@ -278,7 +245,7 @@ def test_hidden_objects_are_written_to_glb(tmp_path):
     import struct
     scene, out = tmp_path / "scene.blend", tmp_path / "out.glb"
     save_scene_with_hidden_objects(scene)
-    child(f"""
+    run_in_child(f"""
         assert cli.execute(["-o", {str(out)!r}, {str(scene)!r}]) == 0
     """)
     data = out.read_bytes()
@@ -331,7 +298,7 @@ def test_operator_warnings_reach_the_command_s_messages(cli, capsys, tmp_path):
 
 def test_a_gltf_rig_s_bone_shape_is_neither_subdivided_nor_counted(tmp_path):
     rig, out = tmp_path / "rig.glb", tmp_path / "out.glb"
-    result = child(f"""
+    result = run_in_child(f"""
         bpy.ops.mesh.primitive_cube_add()
         body = bpy.context.object
         body.name = "Body"
@@ -407,7 +374,7 @@ def test_a_ply_header_claiming_too_much_fails_only_that_input(tmp_path, binary):
     bad = huge_ply(tmp_path / "in" / "huge.ply", binary)
     good = write_cube(tmp_path / "in" / "good.obj")
     out = tmp_path / "out"
-    result = child(f"""
+    result = run_in_child(f"""
         print("EXIT", cli.execute(["-o", {str(out)!r}, {str(bad)!r}, {str(good)!r}]))
     """)
     assert "EXIT 1" in result.stdout

@@ -406,7 +406,7 @@ def test_a_modifier_that_changes_the_vertex_count_shows_the_rest_result_with_a_m
 # --- Keep Result on a following object ---------------------------------------------------
 
 def test_keep_result_is_greyed_out_on_an_object_that_follows(addon):
-    obj = add_rigged_cylinder()
+    add_rigged_cylinder()
     run(levels=1, deform_mode='FOLLOW')
     assert not bpy.ops.object.subdivision_shading_keep_result.poll()
 

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 from mathutils.kdtree import KDTree
 
-from bpy_helpers import (add_cube, data_object, mesh_arrays, nearest_index, positions, run,
+from bpy_helpers import (add_cube, data_object, mesh_arrays, positions, run,
                          select_only, subsurf_uv_difference)
 from subdivision_shading.ops_subdiv import subdivide
 
