@@ -198,3 +198,18 @@ def match_points(a, b, tolerance):
         used[candidates[k]] = True
         worst = max(worst, float(d[k]))
     return worst
+
+
+def vertex_mask(mesh, row, **settings):
+    """The weights of every coarse vertex in output vertex ``row`` of ``subdivide(mesh,
+    **settings)``: each coarse vertex's unit x pushed through alone (subdivision is linear,
+    and old vertices keep their index).  For the engine tier (imports ops_subdiv)."""
+    from ops_subdiv import subdivide
+    p, cv, fo = mesh
+    n = p.shape[0]
+    out = np.empty(n)
+    for j in range(n):
+        delta = np.zeros((n, 3))
+        delta[j, 0] = 1.0
+        out[j] = subdivide(delta, cv, fo, **settings).positions[row, 0]
+    return out

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from meshes import (bowtie, cube, fin, flower, icosahedron, octahedron, quad_grid, read_obj,
-                    triangle_grid, triangulated)
+                    triangle_grid, triangulated, vertex_mask)
 from oracle.opensubdiv import OracleMissing, match, run_oracle
 from ops_subdiv import Plan, Settings, evaluate, subdivide
 from ops_subdiv.normals import linear_average, vertex_normals
@@ -36,14 +36,7 @@ def limit_mask(mesh, vertex, scheme="CATMULL_CLARK", levels=1, **kw):
     Old vertices keep their index through refinement, so pushing the unit
     vectors through subdivision gives the composed mask of refinement and limit.
     """
-    p, cv, fo = mesh
-    n = p.shape[0]
-    out = np.empty(n)
-    for j in range(n):
-        delta = np.zeros((n, 3))
-        delta[j, 0] = 1.0
-        out[j] = subdivide(delta, cv, fo, scheme=scheme, levels=levels, **kw).positions[vertex, 0]
-    return out
+    return vertex_mask(mesh, vertex, scheme=scheme, levels=levels, **kw)
 
 
 def limit_table(mesh, scheme, levels=1, **kw):

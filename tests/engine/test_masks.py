@@ -8,21 +8,15 @@ except one at 1 (subdivision is a linear map of the positions).
 import numpy as np
 import pytest
 
-from meshes import icosahedron, octahedron, quad_grid, read_obj, tetrahedron, triangle_grid
+from meshes import (icosahedron, octahedron, quad_grid, read_obj, tetrahedron, triangle_grid,
+                    vertex_mask)
 from ops_subdiv import subdivide
 
 
 def mask(mesh, scheme, row, **kw):
     """Weights of every coarse vertex in refined vertex ``row`` after one level."""
-    p, cv, fo = mesh
-    n = p.shape[0]
-    out = np.empty(n)
-    for j in range(n):
-        delta = np.zeros((n, 3))
-        delta[j, 0] = 1.0
-        out[j] = subdivide(delta, cv, fo, scheme=scheme, levels=1, use_limit_surface=False,
-                           **kw).positions[row, 0]  # the refinement's mask
-    return out
+    return vertex_mask(mesh, row, scheme=scheme, levels=1, use_limit_surface=False,
+                       **kw)  # the refinement's mask
 
 
 def edge_row(mesh, a, b, scheme):
