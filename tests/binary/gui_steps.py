@@ -425,22 +425,13 @@ def steps():
     yield from shot("03_apply")
 
     # 04: Ctrl+Z over the viewport
-    yield from act(f"move {vx} {vy}", "key ctrl+z", "sync")
-    back = yield from wait_faces(lambda f: f == ORIGINAL["faces"], 15)
-    report("04_undo", {"faces_restored": back, **mesh_state()})
-    yield from shot("04_undo")
-
+    yield from key_step("04_undo", "ctrl+z", ORIGINAL["faces"], "faces_restored", (vx, vy))
     # 05: Ctrl+Shift+Z
-    yield from act(f"move {vx} {vy}", "key ctrl+shift+z", "sync")
-    again = yield from wait_faces(lambda f: f == applied["faces"], 15)
-    report("05_redo", {"faces_reapplied": again, **mesh_state()})
-    yield from shot("05_redo")
-
+    yield from key_step("05_redo", "ctrl+shift+z", applied["faces"], "faces_reapplied",
+                        (vx, vy))
     # 06: Ctrl+Z once more: the F3 step starts from the original mesh
-    yield from act(f"move {vx} {vy}", "key ctrl+z", "sync")
-    back = yield from wait_faces(lambda f: f == ORIGINAL["faces"], 15)
-    report("06_undo_again", {"faces_restored": back, **mesh_state()})
-    yield from shot("06_undo_again")
+    yield from key_step("06_undo_again", "ctrl+z", ORIGINAL["faces"], "faces_restored",
+                        (vx, vy))
 
     # 07: F3 search.  Expected to fail until the operator is in a menu (check_gui.py).
     # The closing sync comes after Escape: with a menu open it would be typed into it.
@@ -762,10 +753,18 @@ def redo_panel_steps(original, applied, apply_xy, rest):
     yield from shot("08b_redo_levels_1")
 
     # 09: ONE Ctrl+Z: the redo replaced the run's undo step, so this is before the run
-    yield from act(f"move {vx} {vy}", "key ctrl+z", "sync")
-    back = yield from wait_faces(lambda f: f == original["faces"], 15)
-    report("09_redo_undo", {"faces_restored": back, **mesh_state()})
-    yield from shot("09_redo_undo")
+    yield from key_step("09_redo_undo", "ctrl+z", original["faces"], "faces_restored", (vx, vy))
+
+
+def key_step(step, key, faces, flag, at):
+    """A step that is one key over the viewport (undo, redo): press it at ``at``, wait
+    for the mesh to have ``faces`` faces, report that as ``flag`` with the mesh's state,
+    and take the step's screenshot."""
+    vx, vy = at
+    yield from act(f"move {vx} {vy}", f"key {key}", "sync")
+    done = yield from wait_faces(lambda f: f == faces, 15)
+    report(step, {flag: done, **mesh_state()})
+    yield from shot(step)
 
 
 def live_steps(original, live, levels_xy, rest):
