@@ -452,90 +452,41 @@ def join_split_vertices(mesh_input, corner_normals=None):
     return joined_input, JoinedInput(j.n_joined, len(j.sharp_edges), tuple(differing))
 
 
-def average_per_vertex(corner_verts, corner_values, n_verts):
-    """Sum corner vectors per vertex and normalize.
-
-    Parameters
-    ----------
-    corner_verts : (C, ) int array
-    corner_values : (C, 3) array
-    n_verts : int
-
-    Returns
-    -------
-    normals : (V, 3) float64 array
-        Unit vectors; zero rows where the sum vanishes (unused vertex, or
-        corner normals that cancel out).
-    valid : (V, ) bool array
-        Where ``normals`` is a unit vector.
-    """
-    sums = np.stack([
-        np.bincount(corner_verts, weights=corner_values[:, axis], minlength=n_verts)
-        for axis in range(3)
-    ], axis=1)
-    lengths = np.linalg.norm(sums, axis=1)
-    valid = lengths > 1e-12
-    normals = np.zeros_like(sums)
-    normals[valid] = sums[valid] / lengths[valid, None]
-    return normals, valid
-
-
 #: Custom normals within this angle (degrees) of their face's normal at this
 #: share of the corners are the face normals (a faceted file), not authored.
 FACETED_NORMAL_ANGLE = 1.0
 FACETED_NORMAL_SHARE = 0.99
 
 
-def read_authored_normals(mesh):
+def authored_normals(mesh, corner_normals):
     """The mesh's custom corner normals, when they are more than its face normals.
 
     Parameters
     ----------
     mesh : bpy.types.Mesh
+    corner_normals : (C, 3) float32 array or None
+        The mesh's corner normals when it has custom ones
+        (:func:`compat.read_corner_normals`), else None.
 
     Returns
     -------
     normals : (C, 3) float32 array or None
-        The corner normals; None when the mesh has no custom normals, or when
-        they are (nearly everywhere) the normals of their faces, as a file
-        with one normal per face stores them.
+        ``corner_normals``; None when there are none, or when they are (nearly
+        everywhere) the normals of their faces, as a file with one normal per
+        face stores them.
     faceted : bool
         The mesh has custom normals and they are its face normals.
     """
-    if not mesh.has_custom_normals or len(mesh.loops) == 0:
+    if corner_normals is None or len(corner_normals) == 0:
         return None, False
-    corners = compat.read_corner_normals(mesh)
     faces = _get(mesh.polygons, "normal", len(mesh.polygons), 3, np.float32).reshape(-1, 3)
     sizes = np.diff(np.append(_get(mesh.polygons, "loop_start", len(mesh.polygons), 1,
                                    np.int32), len(mesh.loops)))
-    cos = np.einsum("ij,ij->i", corners, np.repeat(faces, sizes, axis=0))
+    cos = np.einsum("ij,ij->i", corner_normals, np.repeat(faces, sizes, axis=0))
     on_face = np.count_nonzero(cos >= np.cos(np.radians(FACETED_NORMAL_ANGLE)))
-    if on_face >= FACETED_NORMAL_SHARE * len(corners):
+    if on_face >= FACETED_NORMAL_SHARE * len(corner_normals):
         return None, True
-    return corners, False
-
-
-def read_base_normals(mesh):
-    """Per-vertex base normals from the mesh's corner (custom) normals.
-
-    Parameters
-    ----------
-    mesh : bpy.types.Mesh
-
-    Returns
-    -------
-    normals : (V, 3) float64 array
-        The corner normals averaged per vertex; where they cancel out, the
-        mesh's vertex normal.
-    had_custom : bool
-        False when the mesh has no custom normals (its own normals were used).
-    """
-    _, corner_verts, _ = read_topology(mesh)
-    normals, valid = average_per_vertex(
-        corner_verts, compat.read_corner_normals(mesh), len(mesh.vertices))
-    if not valid.all():
-        normals[~valid] = compat.read_vertex_normals(mesh)[~valid]
-    return normals, bool(mesh.has_custom_normals)
+    return corner_normals, False
 
 
 def read_blend_weights(obj, mesh, name):

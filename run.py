@@ -80,6 +80,7 @@ class MeshJob:
     carried: str = ""  # signature of what decides the data written (compute_job)
     verified: bool = False  # the mesh's data was checked against the stored digest
     settings: object = None  # the engine settings of its run, 'AUTO' resolved (compute_job)
+    follows: bool = False  # it follows its deformation (deform.follows; compute_job)
 
     @property
     def source(self):
@@ -338,19 +339,17 @@ def finish_with_blender_normals(mesh, result):
     return result.finish(surface.astype(np.float64))
 
 
-def join_job(job, mesh_input, props, reports):
+def join_job(job, mesh_input, props, custom_normals, reports):
     """The job's mesh input with its split vertices joined (``join_split_vertices``).
 
-    An object that follows its deformation is not joined: its modifier reads
-    the cage's own vertices.
+    ``custom_normals`` are the mesh's corner normals when it has custom ones
+    (None otherwise: every joined edge stays sharp).  An object that follows
+    its deformation is not joined: its modifier reads the cage's own vertices.
     """
-    if not props.join_split_vertices or deform.follows(
-            props, job.objects, job.source, getattr(props, "keep_cage", True)):
+    if not props.join_split_vertices or job.follows:
         return mesh_input
-    mesh = job.source
-    normals = compat.read_corner_normals(mesh) if mesh.has_custom_normals else None
     try:
-        mesh_input, joined = mesh_io.join_split_vertices(mesh_input, normals)
+        mesh_input, joined = mesh_io.join_split_vertices(mesh_input, custom_normals)
     except SubdivisionError as error:
         raise Cancel(messages.object_message(job.objects[0].name, error)) from error
     name = job.objects[0].name
@@ -361,13 +360,13 @@ def join_job(job, mesh_input, props, reports):
     return mesh_input
 
 
-def base_normals_of(mesh, mesh_input, settings, name, reports):
+def base_normals_of(mesh, mesh_input, settings, custom_normals, name, reports):
     """The base normals a run gives the engine, and its settings with Auto resolved.
 
     'CUSTOM' takes the mesh's corner normals (its own normals when it has no
-    custom ones, with a WARNING); 'AUTO' takes them when they are authored
-    (:func:`mesh_io.read_authored_normals`) and Normal Level is 0, else it
-    is 'ANGLE'.
+    custom ones, with a WARNING); 'AUTO' takes ``custom_normals`` (the mesh's
+    custom corner normals, or None) when they are authored
+    (:func:`mesh_io.authored_normals`) and Normal Level is 0, else it is 'ANGLE'.
 
     Returns
     -------
@@ -379,11 +378,12 @@ def base_normals_of(mesh, mesh_input, settings, name, reports):
     weighting = settings.normal_weighting
     corners = None
     if weighting == 'CUSTOM':
-        corners = compat.read_corner_normals(mesh)
-        if not mesh.has_custom_normals:
+        corners = custom_normals
+        if corners is None:
+            corners = compat.read_corner_normals(mesh)
             reports.append(('WARNING', messages.custom_normals_fallback_message(name)))
     elif weighting == 'AUTO' and settings.normal_level == 0:
-        corners, faceted = mesh_io.read_authored_normals(mesh)
+        corners, faceted = mesh_io.authored_normals(mesh, custom_normals)
         if corners is not None:
             reports.append(('INFO', messages.custom_normals_kept_message(name)))
         elif faceted:
@@ -416,14 +416,17 @@ def compute_job(job, settings, props, reports):
     if mesh_input.n_triangulated:
         reports.append(('INFO', messages.triangulation_message(
             obj.name, mesh_input.n_triangulated, settings.scheme)))
-    mesh_input = join_job(job, mesh_input, props, reports)
+    job.follows = deform.follows(props, job.objects, mesh, getattr(props, "keep_cage", True))
+    custom_normals = compat.read_corner_normals(mesh) if mesh.has_custom_normals else None
+    mesh_input = join_job(job, mesh_input, props, custom_normals, reports)
     if mesh_input.sharp_edges is not None:
         faceted = faceted_warning(len(mesh_input.positions), mesh_input.corner_verts,
                                   mesh_input.face_offsets, mesh_input.sharp_edges)
         if faceted:
             reports.append(('WARNING', messages.object_message(obj.name, faceted)))
 
-    settings, base_normals = base_normals_of(mesh, mesh_input, settings, obj.name, reports)
+    settings, base_normals = base_normals_of(mesh, mesh_input, settings, custom_normals,
+                                             obj.name, reports)
     job.settings = settings
     blend_weights = None
     if settings.blend_source == 'ATTRIBUTE':
@@ -465,10 +468,9 @@ def compute_job(job, settings, props, reports):
     job.signature = (repr(job.cache_key[0]), content_digest((job.cache_key[1], job.carried)))
 
 
-def note_context(job, settings, reports, props=None):
+def note_context(job, settings, reports):
     """INFO reports on what the run does to an object's other data."""
-    if props is not None and deform.follows(props, job.objects, job.source,
-                                            getattr(props, "keep_cage", True)):
+    if job.follows:
         reports.extend(deform.notes(job.objects[0], settings))
     else:
         for obj in job.objects:
@@ -513,7 +515,7 @@ def compute_all(objects, props, reports, limit=preferences.DEFAULT_MAX_FACES, pr
         progress.begin(2 * len(jobs))
     for step, job in enumerate(jobs, start=1):
         compute_job(job, settings, props, reports)
-        note_context(job, settings, reports, props)
+        note_context(job, settings, reports)
         if progress is not None:
             progress.update(step)
     return jobs

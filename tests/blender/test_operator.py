@@ -714,14 +714,6 @@ def test_estimated_output_faces_are_exact_on_the_cube(addon, scheme, levels):
     assert estimate == len(obj.data.polygons)
 
 
-def test_average_per_vertex_normalizes_and_flags_cancelled_sums(addon):
-    from subdivision_shading.mesh_io import average_per_vertex
-    normals, valid = average_per_vertex(
-        np.array([0, 0, 1, 1]), np.array([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, -1.0]]), 3)
-    np.testing.assert_allclose(normals[0], [2 ** -0.5, 2 ** -0.5, 0])
-    np.testing.assert_array_equal(valid, [True, False, False])
-
-
 def test_blend_attribute_candidates_list_point_floats_and_groups(addon):
     from subdivision_shading.properties import blend_attribute_candidates
     obj = add_cube()

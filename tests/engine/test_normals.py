@@ -260,6 +260,17 @@ def test_corner_base_normals_average_per_vertex_like_vertex_base_normals():
     assert np.allclose(a.subdivided_normals, b.subdivided_normals, atol=1e-12)
 
 
+def test_corner_base_normals_that_cancel_at_a_vertex_give_unit_normals():
+    # the two triangles' corners at vertices 1 and 2 point opposite ways: their sums cancel
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.0]])
+    cv, fo = np.array([0, 1, 2, 1, 3, 2]), np.array([0, 3, 6])
+    corners = np.array([[0, 0, 1], [0, 0, 1], [0, 0, 1], [0, 0, -1], [0, 0, 1], [0, 0, -1.0]])
+    r = subdivide(p, cv, fo, scheme="LOOP", levels=1, normal_weighting="CUSTOM",
+                  base_corner_normals=corners, use_limit_surface=False)
+    assert np.all(np.isfinite(r.normals))
+    assert np.allclose(np.linalg.norm(r.normals, axis=1), 1)
+
+
 def test_corner_base_normals_keep_each_side_of_a_sharp_edge():
     # a cube with every edge sharp and the file's normals those of its faces: every
     # subdivided corner normal is its coarse face's normal (flat-shaded, as the file)
