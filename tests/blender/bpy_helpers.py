@@ -69,6 +69,33 @@ def mesh_arrays(mesh):
             face_offsets(mesh))
 
 
+def primitive(kind):
+    """A new primitive (``'cube'``, ``'monkey'``, ...) with Blender's defaults, active."""
+    getattr(bpy.ops.mesh, f"primitive_{kind}_add")()
+    return bpy.context.object
+
+
+def creased_primitive(kind, crease, every=3):
+    """A primitive with every ``every``-th edge and every 5th vertex creased by ``crease``.
+
+    Returns
+    -------
+    obj, creased edges (S, 2), their creases (S,), every vertex's crease (V,)
+        Blender's crease values (c in [0, 1]).
+    """
+    obj = primitive(kind)
+    mesh = obj.data
+    edges = np.empty(len(mesh.edges) * 2, np.int32)
+    mesh.attributes[".edge_verts"].data.foreach_get("value", edges)
+    edges = edges.reshape(-1, 2)
+    chosen = np.arange(len(edges)) % every == 0
+    values = np.where(chosen, crease, 0.0).astype(np.float32)
+    mesh.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set("value", values)
+    corners = np.where(np.arange(len(mesh.vertices)) % 5 == 0, crease, 0.0).astype(np.float32)
+    mesh.attributes.new("crease_vert", 'FLOAT', 'POINT').data.foreach_set("value", corners)
+    return obj, edges[chosen], values[chosen], corners
+
+
 def data_object(name, uv=False):
     """An object (linked to the scene, not selected) with the mesh of an OBJ file in
     tests/data.

@@ -11,8 +11,8 @@ import pytest
 from mathutils.kdtree import KDTree
 
 
-from bpy_helpers import (data_object, mesh_arrays, subsurf_arrays,
-                         subsurf_uv_difference)
+from bpy_helpers import (creased_primitive, data_object, mesh_arrays, primitive,
+                         subsurf_arrays, subsurf_uv_difference)
 from subdivision_shading.ops_subdiv import subdivide
 
 
@@ -22,11 +22,6 @@ def blender_subsurf(obj, levels, boundary_smooth):
                           boundary_smooth=boundary_smooth)
 
 
-
-
-def primitive(kind):
-    getattr(bpy.ops.mesh, f"primitive_{kind}_add")()
-    return bpy.context.object
 
 
 MESHES = {
@@ -93,26 +88,11 @@ def test_uv_smooth_modes_differ_inside_uv_islands(clean_scene):
     assert gap.max() > 1e-3
 
 
-def crease_setup(kind, crease, every=3):
-    """A primitive with every ``every``-th edge (or vertex) creased by ``crease``."""
-    obj = primitive(kind)
-    mesh = obj.data
-    edges = np.empty(len(mesh.edges) * 2, np.int32)
-    mesh.attributes[".edge_verts"].data.foreach_get("value", edges)
-    edges = edges.reshape(-1, 2)
-    chosen = np.arange(len(edges)) % every == 0
-    values = np.where(chosen, crease, 0.0).astype(np.float32)
-    mesh.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set("value", values)
-    corners = np.where(np.arange(len(mesh.vertices)) % 5 == 0, crease, 0.0).astype(np.float32)
-    mesh.attributes.new("crease_vert", 'FLOAT', 'POINT').data.foreach_set("value", corners)
-    return obj, edges[chosen], values[chosen], corners
-
-
 @pytest.mark.parametrize("crease", [1.0, 0.5, 0.3])
 @pytest.mark.parametrize("levels", [1, 2, 3])
 @pytest.mark.parametrize("kind", ["cube", "monkey"])
 def test_catmull_clark_creases_match_blenders_subsurf(clean_scene, kind, levels, crease):
-    obj, pairs, values, corners = crease_setup(kind, crease)
+    obj, pairs, values, corners = creased_primitive(kind, crease)
     p, cv, fo = mesh_arrays(obj.data)
     # Blender's crease c is OpenSubdiv sharpness 10 c^2
     ours = subdivide(p, cv, fo, levels=levels, use_limit_surface=False,

@@ -23,8 +23,8 @@ import numpy as np
 import pytest
 from mathutils.kdtree import KDTree
 
-from bpy_helpers import (add_cube, data_object, mesh_arrays, positions, run,
-                         select_only, subsurf_uv_difference)
+from bpy_helpers import (add_cube, creased_primitive, data_object, mesh_arrays, positions,
+                         primitive, run, select_only, subsurf_uv_difference)
 from subdivision_shading.ops_subdiv import subdivide
 
 QUALITY = 6
@@ -53,11 +53,6 @@ def gap(ours, theirs):
         return max(tree.find(co)[2] for co in a)
     assert ours.shape == theirs.shape
     return max(one_way(ours, theirs), one_way(theirs, ours))
-
-
-def primitive(kind):
-    getattr(bpy.ops.mesh, f"primitive_{kind}_add")()
-    return bpy.context.object
 
 
 MESHES = {
@@ -98,20 +93,10 @@ def test_limit_positions_match_blenders_modifier(clean_scene, name, levels, boun
 
 
 def crease_setup(kind, crease, every=3):
-    """A primitive with every ``every``-th edge and every 5th vertex creased by ``crease``."""
-    obj = primitive(kind)
-    mesh = obj.data
-    edges = np.empty(len(mesh.edges) * 2, np.int32)
-    mesh.attributes[".edge_verts"].data.foreach_get("value", edges)
-    edges = edges.reshape(-1, 2)
-    chosen = np.arange(len(edges)) % every == 0
-    values = np.where(chosen, crease, 0.0).astype(np.float32)
-    mesh.attributes.new("crease_edge", 'FLOAT', 'EDGE').data.foreach_set("value", values)
-    corners = np.where(np.arange(len(mesh.vertices)) % 5 == 0, crease, 0.0).astype(np.float32)
-    mesh.attributes.new("crease_vert", 'FLOAT', 'POINT').data.foreach_set("value", corners)
-    # Blender's crease c is OpenSubdiv sharpness 10 c^2
-    return obj, (edges[chosen], 10.0 * values[chosen].astype(float) ** 2,
-                 10.0 * corners.astype(float) ** 2)
+    """A primitive with every ``every``-th edge and every 5th vertex creased by ``crease``,
+    and those creases as OpenSubdiv sharpness (Blender's crease c is sharpness 10 c^2)."""
+    obj, edges, values, corners = creased_primitive(kind, crease, every)
+    return obj, (edges, 10.0 * values.astype(float) ** 2, 10.0 * corners.astype(float) ** 2)
 
 
 @pytest.mark.parametrize("crease", [0.5, 0.3])
