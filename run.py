@@ -330,7 +330,9 @@ def finish_with_blender_normals(mesh, result):
     normal (degenerate faces) the engine computes all of them instead, with
     its documented fallbacks.
     """
-    if not result.needs_surface_normals:  # the default blend: Blender's normals are not read
+    if not result.needs_surface_normals or result.has_limit_normals:
+        # the default blend reads no surface normals; on the limit surface the engine's
+        # exact limit normals are used, not Blender's of the refined mesh
         return result.finish(None)
     surface = compat.read_surface_normals(mesh, drop_custom=True)
     squared = np.einsum("ij,ij->i", surface, surface)

@@ -48,7 +48,7 @@ import numpy as np
 
 from .creases import CORNER, CREASE, SHARPNESS_INFINITE, SMOOTH, vertex_rules
 from .loop import loop_beta
-from .normals import normalize, vertex_normals_checked
+from .normals import normalize, vertex_normals_at
 from .schemes import SCHEMES
 from .stencils import StencilBuilder, table_from_pieces
 from .topology import INDEX, Topology
@@ -513,9 +513,8 @@ class LimitStencils:
             out[split] = summed[split] / np.maximum(length[split], 1e-300)[:, None]
             bad[split] = ~(length[split] > 1e-9)
         bad &= normal_topo.vert_face_count > 0  # a loose vertex has no normal to find
-        if bad.any():
-            fallback, _ = vertex_normals_checked(normal_topo, p[where], "ANGLE")
-            out[bad] = fallback[bad]
+        if bad.any():  # a few vertices: the normals of their own faces
+            out[bad], _ = vertex_normals_at(normal_topo, p[where], np.flatnonzero(bad), "ANGLE")
         return out, int(np.count_nonzero(bad))
 
 
@@ -752,6 +751,29 @@ def _turn(i, n, sine=False):
     return out
 
 
+def _per_turn(weights, i, n):
+    """``weights(i, n)``, worked out once per distinct ``(i mod n, n)`` and gathered.
+
+    The masks of a smooth vertex depend only on its face count and the rank of
+    the entry: a mesh of millions of corners has a few dozen distinct pairs
+    (mostly ``n = 4`` or ``6``), so the trigonometry runs on a small table and
+    every corner costs one gather.  The table's entries are computed by the
+    same formula from the same reduced ``i``, so the values are those of the
+    formula applied to every corner.
+    """
+    n = np.asarray(n, dtype=INDEX)
+    i = np.asarray(i, dtype=INDEX) % np.maximum(n, 1)
+    if n.size < 4096 or n.min() < 1:  # small: the formula itself
+        return weights(i, n)
+    present = np.flatnonzero(np.bincount(n))  # the face counts that occur
+    start = np.zeros(present[-1] + 1, dtype=INDEX)
+    start[present] = np.cumsum(present) - present
+    table_n = np.repeat(present, present)
+    table_i = np.arange(table_n.size, dtype=INDEX) - np.repeat(start[present], present)
+    at = start[n] + i
+    return tuple(None if w is None else w[at] for w in weights(table_i, table_n))
+
+
 def smooth_tangent_weights(scheme, i, n, second=False):
     """Weights of edge ``i`` (and face ``i``) in a tangent mask of a smooth vertex.
 
@@ -775,7 +797,11 @@ def smooth_tangent_weights(scheme, i, n, second=False):
     edge, face : (k,) float
         ``face`` is None for Loop.
     """
-    n = np.asarray(n, dtype=INDEX)
+    return _per_turn(lambda i, n: _smooth_tangent_weights(scheme, i, n, second), i, n)
+
+
+def _smooth_tangent_weights(scheme, i, n, second):
+    """:func:`smooth_tangent_weights`, computed for every entry."""
     if scheme != "CATMULL_CLARK":
         return _turn(i, n, sine=second), None
     i = np.asarray(i, dtype=INDEX) - (1 if second else 0)

@@ -13,6 +13,7 @@ import numpy as np
 
 from .refinement import uniform_face_size
 from .stencils import row_sums
+from .topology import Topology
 
 NORMAL_WEIGHTING = ("ANGLE", "AREA", "UNIFORM")
 FALLBACK_NORMAL = np.array([0.0, 0.0, 1.0])
@@ -199,6 +200,13 @@ def vertex_normals_checked(topo, positions, weighting="ANGLE"):
     undefined : int
         Vertices in some face that got the +Z fallback.
     """
+    normals, undefined = _vertex_normals(topo, positions, weighting)
+    return normals, int(np.count_nonzero(undefined))
+
+
+def _vertex_normals(topo, positions, weighting):
+    """:func:`vertex_normals_checked`, with the (V,) bool mask of the vertices
+    that got the +Z fallback."""
     if weighting not in NORMAL_WEIGHTING:
         raise ValueError(f"unknown normal weighting {weighting!r}")
     xyz = _columns(positions)
@@ -225,15 +233,50 @@ def vertex_normals_checked(topo, positions, weighting="ANGLE"):
                  else _corner_angle_columns(topo, xyz))
     sums = _corner_sums(topo, unit, angle)
     length = np.sqrt(np.einsum("ij,ij->i", sums, sums))
-    undefined = 0
+    undefined = np.zeros(topo.n_verts, dtype=bool)
     if not np.all(length > 1e-300):  # rare: zero-area faces, or vertices in no face
         used = topo.vert_face_count > 0
         weak = np.flatnonzero(used & ~(length > 1e-300))
         if weak.size and weighting != "AREA":
             sums[weak] = _corner_sums(topo, area, None)[weak]
             length[weak] = np.sqrt(np.einsum("ij,ij->i", sums[weak], sums[weak]))
-        undefined = int(np.count_nonzero(used & ~(length > 1e-300)))
+        undefined = used & ~(length > 1e-300)
     return normalize(sums), undefined
+
+
+def vertex_normals_at(topo, positions, verts, weighting="ANGLE"):
+    """:func:`vertex_normals_checked` of a few vertices only.
+
+    The normals of ``verts`` from their own faces: the faces around them are
+    taken out as a small mesh, whose sums are those of the whole mesh at
+    these vertices (the same faces, corners in the same order), so a fallback
+    for a handful of vertices does not cost a pass over millions of faces.
+
+    Parameters
+    ----------
+    topo : Topology
+    positions : (V, 3) float
+    verts : (k,) int
+    weighting : {'ANGLE', 'AREA', 'UNIFORM'}
+
+    Returns
+    -------
+    normals : (k, 3) float64
+    undefined : int
+        Of ``verts``, those in some face that got the +Z fallback.
+    """
+    verts = np.asarray(verts, dtype=np.int64)
+    wanted = np.zeros(topo.n_verts, dtype=bool)
+    wanted[verts] = True
+    faces = np.unique(topo.corner_face[wanted[topo.corner_verts]])
+    sizes = topo.face_sizes[faces]
+    offsets = np.concatenate(([0], np.cumsum(sizes)))
+    corners = np.repeat(topo.face_offsets[faces] - offsets[:-1], sizes) + np.arange(offsets[-1])
+    used, local = np.unique(topo.corner_verts[corners], return_inverse=True)
+    small = Topology(used.size, local.ravel(), offsets)
+    normals, undefined = _vertex_normals(small, np.asarray(positions)[used], weighting)
+    at = np.searchsorted(used, verts)
+    return normals[at], int(np.count_nonzero(undefined[at]))
 
 
 def _heaviest_entry_normal(table, normals, rows):

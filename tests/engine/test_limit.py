@@ -15,6 +15,7 @@ from meshes import (bowtie, cube, fin, flower, icosahedron, octahedron, quad_gri
                     triangle_grid, triangulated, vertex_mask)
 from oracle.opensubdiv import OracleMissing, match, run_oracle
 from ops_subdiv import Plan, Settings, evaluate, subdivide
+from ops_subdiv.limit import smooth_tangent_weights
 from ops_subdiv.normals import linear_average, vertex_normals
 from ops_subdiv.topology import Topology
 
@@ -509,3 +510,24 @@ def test_uvs_without_seams_go_to_the_limit_with_the_positions(scheme, mesh):
     assert np.allclose(got, expected, atol=1e-6)  # float32, as Blender stores UVs
     off = subdivide(p, cv, fo, scheme=scheme, levels=2, use_limit_surface=False, plan=r.plan)
     assert np.abs(off.interpolate_corners(per_vertex[cv], "PRESERVE_BOUNDARIES") - got).max() > 1e-3
+
+
+def test_smooth_tangent_weights_of_a_large_mesh_follow_the_documented_formula():
+    # enough corners (>= 4096) for the weights to come from a table of the distinct
+    # (rank, face count) pairs; the expected values are the docstring's formulas
+    rng = np.random.default_rng(7)
+    n = rng.integers(3, 13, 20_000)
+    i = rng.integers(-2, 30, n.size)
+    t = 2.0 * np.pi / n
+    lam = 5.0 / 16.0 + (np.cos(t) + np.cos(t / 2) * np.sqrt(2.0 * (9.0 + np.cos(t)))) / 16.0
+    scale = np.where(n == 4, 1.0, 1.0 / (4.0 * lam - 1.0))
+    for second in (False, True):
+        j = i - 1 if second else i
+        edge, face = smooth_tangent_weights("CATMULL_CLARK", i, n, second)
+        assert np.allclose(edge, 4.0 * np.cos(j * t), atol=1e-12)
+        assert np.allclose(face, scale * (np.cos(j * t) + np.cos((j + 1) * t)), atol=1e-12)
+        edge, face = smooth_tangent_weights("LOOP", i, n, second)
+        assert face is None
+        assert np.allclose(edge, (np.sin if second else np.cos)(i * t), atol=1e-12)
+    quarter = (n == 4) & (i % 4 == 1)  # exact at quarter turns
+    assert np.all(smooth_tangent_weights("LOOP", i, n)[0][quarter] == 0.0)

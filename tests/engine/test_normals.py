@@ -5,7 +5,7 @@ import pytest
 
 from meshes import cube, icosahedron, match_vertices, quad_grid, read_obj, triangle_grid
 from ops_subdiv import Settings, SubdivisionError, subdivide
-from ops_subdiv.normals import vertex_normals
+from ops_subdiv.normals import vertex_normals, vertex_normals_at, vertex_normals_checked
 from ops_subdiv.topology import Topology
 
 
@@ -28,6 +28,23 @@ def test_vertex_normal_weightings_match_hand_computed_values():
     assert np.allclose(vertex_normals(topo, p, "ANGLE")[0], np.array([1, 0, 2]) / np.sqrt(5))
     assert np.allclose(vertex_normals(topo, p, "UNIFORM")[0], np.array([1, 0, 1]) / np.sqrt(2))
     assert np.allclose(vertex_normals(topo, p, "AREA")[0], np.array([1, 0, 1]) / np.sqrt(2))
+
+
+def test_normals_of_a_few_vertices_equal_those_of_the_whole_mesh():
+    # a bumpy grid of quads, one quad collapsed to a point, and a loose quad of zero
+    # area whose four vertices have no normal (the +Z fallback)
+    p, cv, fo = quad_grid(6, 5)
+    p = p + 0.1 * np.sin(3.0 * p[:, [1, 0, 2]])
+    p[[8, 9, 15, 16]] = p[8]  # the face on vertices 8, 9, 16, 15
+    n = p.shape[0]
+    p = np.vstack([p, np.full((4, 3), 0.5)])
+    cv, fo = np.concatenate([cv, np.arange(n, n + 4)]), np.append(fo, cv.size + 4)
+    topo = Topology(p.shape[0], cv, fo)
+    every, undefined = vertex_normals_checked(topo, p, "ANGLE")
+    verts = np.array([0, 8, 9, 20, 41, n + 1])
+    some, some_undefined = vertex_normals_at(topo, p, verts, "ANGLE")
+    assert np.array_equal(some, every[verts])
+    assert undefined == 4 and some_undefined == 1
 
 
 def level_by_level(p, cv, fo, scheme, n0, levels):
