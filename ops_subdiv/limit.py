@@ -46,6 +46,7 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
+from . import stencils, threads
 from .creases import CORNER, CREASE, SHARPNESS_INFINITE, SMOOTH, vertex_rules
 from .loop import loop_beta
 from .normals import normalize, vertex_normals_at
@@ -331,10 +332,10 @@ class LimitStencils:
 
     @cached_property
     def tangents(self):
-        """(StencilTable, StencilTable): the two tangent masks (OpenSubdiv's; refined
-        on at darts and semi-sharp vertices)."""
-        t1, t2 = self._tangent_tables()
-        return self._with_refined_rows(t1, 1), self._with_refined_rows(t2, 2)
+        """:class:`TangentMasks`: the two tangent masks (OpenSubdiv's; refined on at
+        darts and semi-sharp vertices)."""
+        ring, t1, t2 = self._tangent_tables()
+        return TangentMasks(ring, self._with_refined_rows(t1, 1), self._with_refined_rows(t2, 2))
 
     @cached_property
     def _second_sector(self):
@@ -372,18 +373,18 @@ class LimitStencils:
         v = topo.n_verts
         cv, nxt, prv = topo.corner_verts, topo.corner_next, topo.corner_prev
         rank, _ = self.rings
-        n = topo.vert_face_count
-        t1, t2 = StencilBuilder(v, v), StencilBuilder(v, v)
         cc = scheme == "CATMULL_CLARK"
 
         # smooth: tan1 = sum cos(i theta) (edge i) [+ face weights]; tan2 = tan1 turned
-        # back one face (Catmull-Clark) or the sines (Loop): assignSmoothLimitTangentMasks
-        c = np.flatnonzero(rule[cv] == SMOOTH)
-        for builder, second in ((t1, False), (t2, True)):
-            e_w, f_w = smooth_tangent_weights(scheme, rank[c], n[cv[c]], second)
-            builder.add(cv[c], cv[nxt[c]], e_w)
-            if cc:
-                builder.add(cv[c], cv[nxt[nxt[c]]], f_w)
+        # back one face (Catmull-Clark) or the sines (Loop): assignSmoothLimitTangentMasks.
+        # Both masks read the same ring, so its entries are kept once, per corner, with
+        # two weights each (the refined-on rows are left to the tables below)
+        smooth = rule == SMOOTH
+        verts, _, _, one_plane = self.refined_on
+        smooth[verts[one_plane]] = False
+        ring = _smooth_ring(topo, smooth, rank, scheme)
+
+        t1, t2 = StencilBuilder(v, v), StencilBuilder(v, v)
 
         # crease (first sector): along the crease and across it into the sector
         c, sector, place, size = self._sector_corners
@@ -399,7 +400,7 @@ class LimitStencils:
         for builder, other in ((t1, cv[nxt[fc]]), (t2, cv[prv[fc]])):
             builder.add(rows, rows, -scale)
             builder.add(rows, other, scale)
-        return t1.build(), t2.build()
+        return ring, t1.build(), t2.build()
 
     def _add_crease(self, t1, t2, c, place, size, rows=None):
         """Crease tangent masks of the sectors that the corners ``c`` lie in.
@@ -472,7 +473,7 @@ class LimitStencils:
         """
         topo = self.topo
         p = np.asarray(positions, dtype=np.float64)
-        t1, t2 = (t.apply(p) for t in self.tangents)
+        t1, t2 = self.tangents.apply(p)
         whole = np.cross(t1, t2)
         # parallel or vanishing tangents: degenerate geometry around the vertex
         size = np.einsum("ij,ij->i", t1, t1) * np.einsum("ij,ij->i", t2, t2)
@@ -682,6 +683,94 @@ def refined_on_masks(scheme, faces, boundary, sharpness, vertex_sharpness,
     return final @ chain, one_plane
 
 
+def _smooth_ring(topo, smooth, rank, scheme):
+    """The entries of the smooth tangent masks, per corner of the ``smooth`` vertices.
+
+    Returns
+    -------
+    tuple
+        ``(rows, edge, face, weights)``: each corner's vertex, its leading edge
+        neighbour and (Catmull-Clark; else None) its face's opposite corner,
+        and the (4, k) weights of those two in the first and the second
+        tangent (:func:`smooth_tangent_weights`; Loop's face rows are 0).
+    """
+    cv, nxt = topo.corner_verts, topo.corner_next
+    cc = scheme == "CATMULL_CLARK"
+    every = bool(smooth.all())
+    c = None if every else np.flatnonzero(smooth[cv])
+    pick = (lambda a: a) if every else (lambda a: a[c])
+    rows = pick(cv)
+    edge = pick(cv[nxt])
+    face = pick(cv[nxt[nxt]]) if cc else None
+    n = topo.vert_face_count[rows]
+    weights = np.zeros((4, rows.size))
+    for k, second in ((0, False), (1, True)):
+        e_w, f_w = smooth_tangent_weights(scheme, pick(rank), n, second)
+        weights[2 * k] = e_w
+        if cc:
+            weights[2 * k + 1] = f_w
+    return rows, edge, face, weights
+
+
+class TangentMasks:
+    """The two tangent masks of a level, applied together.
+
+    The smooth vertices' masks read the same ring (each corner's leading edge
+    neighbour and, for Catmull-Clark, its face's opposite corner) with two
+    weights, so those entries are kept once, per corner, and gathered once for
+    both tangents; creases, corners and the refined-on rows (a few) are two
+    ordinary stencil tables added on top.
+
+    Parameters
+    ----------
+    ring : tuple
+        ``(rows, edge, face, weights)`` of :func:`_smooth_ring`.
+    first, second : StencilTable
+        The other rows of the two masks.
+    """
+
+    def __init__(self, ring, first, second):
+        self.rows, self.edge, self.face, self.weights = ring
+        self.first, self.second = first, second
+        self.n_rows = first.n_rows
+
+    def apply(self, positions):
+        """The two tangents at every vertex.
+
+        Parameters
+        ----------
+        positions : (V, 3) float
+
+        Returns
+        -------
+        t1, t2 : (V, 3) float64
+        """
+        p = np.asarray(positions, dtype=np.float64)
+        out = [np.empty((self.n_rows, 3)), np.empty((self.n_rows, 3))]
+        w = self.weights
+
+        def axis(a):
+            column = np.ascontiguousarray(p[:, a])
+            at_edge = column[self.edge]
+            at_face = None if self.face is None else column[self.face]
+            for k in range(2):
+                share = at_edge * w[2 * k]
+                if at_face is not None:
+                    share += at_face * w[2 * k + 1]
+                out[k][:, a] = np.bincount(self.rows, weights=share, minlength=self.n_rows)
+
+        work = self.rows.size * 3
+        if threads.threads_for(work, stencils.MIN_ENTRIES_PER_THREAD) > 1:
+            threads.run(axis, range(3))
+        else:
+            for a in range(3):
+                axis(a)
+        for k, table in enumerate((self.first, self.second)):
+            if table.nnz:
+                out[k] += table.apply(p)
+        return out[0], out[1]
+
+
 def corner_ranks(topo):
     """Every corner's rank around its vertex, counter-clockwise (see :attr:`LimitStencils.rings`).
 
@@ -728,7 +817,7 @@ def corner_ranks(topo):
             disk[verts[lost]] = False
             verts, cur = verts[~lost], cur[~lost]
         rank[cur] = step
-        np.add.at(seen, cur, 1)
+        seen[cur] += 1  # one corner per vertex: no index twice in one step
     # every corner of a disk vertex seen exactly once
     disk[cv[seen != 1]] = False
     return rank, first, disk

@@ -362,7 +362,7 @@ def test_limit_positions_and_normals_equal_opensubdiv_s(scheme, name, make, crea
     # plane; on an interior crease OpenSubdiv gives one side: one of our two
     limit = r.plan.limit_stencils()
     osd = unit(np.cross(theirs["tan1"][order], theirs["tan2"][order]))
-    t1, t2 = (t.apply(r.refined_positions) for t in limit.tangents)
+    t1, t2 = limit.tangents.apply(r.refined_positions)
     ours = unit(np.cross(t1, t2))
     gap = angles(ours, osd)
     verts, other_t2 = limit._second_sector
