@@ -585,6 +585,7 @@ def process(conversion, request, say):
     say(f"{found}; subdividing")
     names = [obj.name for obj in objects]
     subdivide_objects(objects, request.options)
+    run.release_plans()  # the next conversion is another file: the memory goes to the exporter
     warnings = [text for level, text in run.LAST_RUN.reports if level == 'WARNING']
     for text in warnings:
         say(f"warning: {text}")

@@ -283,6 +283,16 @@ RESULTS = ResultCache(capacity=2)
 BLENDER_SURFACE_WEIGHTINGS = {'ANGLE', 'CUSTOM'}
 
 
+def release_plans():
+    """Drop the kept plans and results (:data:`RESULTS`) and the engine's work arrays.
+
+    For work that is never re-run, e.g. each conversion of the command: a plan
+    holds several times the size of the output mesh (docs/speed.md).
+    """
+    RESULTS.clear()
+    release_scratch()
+
+
 def cached_subdivide(mesh_input, settings, base_normals, blend_weights):
     """``subdivide`` through :data:`RESULTS`.
 
@@ -700,7 +710,8 @@ def write_job(job, props, keep_cage=True):
     def final_normals(mesh):
         if job.result.normals is None:
             job.result = finish_with_blender_normals(mesh, job.result)
-        RESULTS.store(*job.cache_key, job.result)
+        if keep_cage:  # a final result starts no re-run: its plan is not kept (memory)
+            RESULTS.store(*job.cache_key, job.result)
         return job.result.normals
 
     if deform.follows(props, job.objects, job.source, keep_cage):

@@ -68,3 +68,13 @@ def test_operator_redo_with_another_blend_factor_reblends_the_cached_result(addo
     obj.data.corner_normals.foreach_get("vector", got)
     atol = 1e-5 if bpy.app.version >= (4, 5, 0) else 2e-2  # 4.2-4.4 compress custom normals
     assert np.allclose(got.reshape(-1, 3), expected.normals[expected.corner_verts], atol=atol)
+
+
+@pytest.mark.usefixtures("clean_scene")
+@pytest.mark.parametrize("keep_cage", [True, False])
+def test_only_a_run_that_keeps_the_cage_keeps_its_plan(addon, keep_cage):
+    from subdivision_shading import run
+    run.RESULTS.clear()
+    bpy.ops.mesh.primitive_cube_add()
+    bpy.ops.object.subdivision_shading(levels=2, keep_cage=keep_cage)
+    assert len(run.RESULTS) == (1 if keep_cage else 0)

@@ -538,6 +538,17 @@ def test_obj_in_obj_out_has_the_subdivided_face_count(cli, tmp_path):
     assert n_faces(out) == 96
 
 
+def test_a_conversion_keeps_no_plan_in_memory(cli, tmp_path):
+    from subdivision_shading import run
+    run.RESULTS.clear()
+    cube = write_cube(tmp_path / "cube.obj")
+    bpy.ops.mesh.primitive_cube_add()
+    bpy.ops.object.subdivision_shading(levels=1)
+    assert len(run.RESULTS) == 1  # an operator run keeps its plan for a re-run
+    assert cli.execute(["--levels", "2", "-o", str(tmp_path / "out.obj"), str(cube)]) == 0
+    assert len(run.RESULTS) == 0
+
+
 def test_obj_output_has_the_subdivided_custom_normals(cli, tmp_path):
     out = tmp_path / "cube_out.obj"
     assert cli.execute(["-o", str(out), str(write_cube(tmp_path / "cube.obj"))]) == 0
