@@ -173,30 +173,55 @@ def smooth_level_triangles(topo, ids, values):
 def _smooth_half_edges(topo, ids):
     """Half-edges whose twin carries the same values at both ends, and the
     vertices touched by a seam or a boundary."""
-    twin = topo.corner_twin
-    ids_next = _next_per_corner(topo, ids)
-    # twin -1 (a boundary) reads the last entry: any value, masked out by twin >= 0
-    smooth = ids == np.take(ids_next, twin, mode="wrap")
-    smooth &= ids_next == np.take(ids, twin, mode="wrap")
-    smooth &= twin >= 0
-    rough = np.flatnonzero(~smooth)
+    rough = _rough_half_edges(topo, ids)
+    smooth = np.ones(topo.n_corners, dtype=bool)
+    smooth[rough] = False
     rough_vert = np.zeros(topo.n_verts, dtype=bool)
     rough_vert[topo.corner_verts[rough]] = True
     rough_vert[topo.corner_verts[topo.corner_next[rough]]] = True
     return smooth, rough_vert
 
 
+def _rough_half_edges(topo, ids):
+    """The half-edges (corners) without a twin that carries the same
+    face-varying vertices at both ends: seams, boundaries (some twice).
+
+    Block by block, with no per-corner temporaries: ``c`` fails where it has
+    no twin or the face-varying vertex at its end differs from the one across
+    the edge (at the twin's corner); the test at its start is the twin's, so
+    the twins of the few that fail fail too (twins pair up both ways).
+    """
+    twin = topo.corner_twin
+    m = uniform_face_size(topo)
+    parts = []
+    for a in range(0, ids.size, _BLOCK):
+        b = min(a + _BLOCK, ids.size)
+        t = twin[a:b]
+        # twin -1 (a boundary) reads the last entry: any value, failing by t < 0 anyway
+        ends = ids[topo.corner_next[a:b]] if m is None else _next_in_faces(ids[a:b], m)
+        fails = ends != ids[t]
+        fails |= t < 0
+        parts.append(np.flatnonzero(fails) + a)
+    rough = np.concatenate(parts) if parts else np.zeros(0, dtype=INDEX)
+    seen = twin[rough]
+    return np.concatenate([rough, seen[seen >= 0]])
+
+
 def _next_per_corner(topo, values):
-    """``values[topo.corner_next]`` for per-corner values (a roll inside each
+    """``values[topo.corner_next]`` for per-corner values (a shift inside each
     face when every face has the same size: no gather)."""
     m = uniform_face_size(topo)
-    if m is None:
-        return values[topo.corner_next]
-    per_face = values.reshape((-1, m) + values.shape[1:])
-    out = np.empty_like(per_face)
-    out[:, :-1] = per_face[:, 1:]
-    out[:, -1] = per_face[:, 0]
-    return out.reshape(values.shape)
+    return values[topo.corner_next] if m is None else _next_in_faces(values, m)
+
+
+def _next_in_faces(values, m):
+    """Per-corner values of whole faces of ``m`` corners, each moved to the
+    corner before it: ``values[corner_next]`` as one shifted copy and a fix of
+    every face's last corner."""
+    out = np.empty_like(values)
+    out[:-1] = values[1:]
+    out[m - 1::m] = values[::m]
+    return out
 
 
 def _gather_rows(values, index):
@@ -215,15 +240,33 @@ def _first_corner(ids, n):
     return out
 
 
+#: Items (corners or face-varying vertices) per block of the block-by-block passes:
+#: whole faces of 3 or 4 corners, few enough for a block's temporaries to stay in
+#: the cache (fresh memory is slow to touch).
+_BLOCK = 12 * 4096
+
+
 def limit_level(topo, ids, values):
     """Face-varying values moved to their limit, with linear boundaries.
 
     Inside an island a value takes the scheme's smooth limit mask over its
-    face-varying ring (:mod:`.limit`: Catmull-Clark ``n/(n+5)``,
-    ``4/(n(n+5))`` per edge neighbour and ``1/(n(n+5))`` per opposite corner;
-    Loop ``1 - n chi`` and ``chi``); on seams and boundaries values already
-    stay where they are, which is their limit.  Blender's modifier with
-    ``use_limit_surface`` evaluates UV maps at the limit too.
+    face-varying ring (:mod:`.limit`): Catmull-Clark ``n/(n+5)`` of itself,
+    ``4/(n(n+5))`` per edge neighbour and ``1/(n(n+5))`` per opposite
+    corner, i.e. ``(n^2 v + 4 E + F)/(n(n+5))`` with ``E`` and ``F`` the sums
+    of the values at its corners' next and opposite corners (1/36 [1 4 1;
+    4 16 4; 1 4 1] for ``n = 4``); Loop ``1 - n chi`` of itself and ``chi =
+    1/(n + 3/(8 beta(n)))`` per neighbour (1/12 for ``n = 6``).  ``n`` is the
+    face-varying vertex's corner count, its vertex's valence inside an
+    island.  On seams and boundaries values already stay where they are,
+    which is their limit: a face-varying vertex with a corner at an end of a
+    seam or boundary half-edge (:func:`_rough_half_edges`) keeps its value.  Blender's
+    modifier with ``use_limit_surface`` evaluates UV maps at the limit too.
+
+    Block by block, without per-corner arrays: one pass over the corners
+    finds the seams and boundaries, one accumulates ``4 E + F`` (or ``E``) per
+    face-varying vertex (both columns of a UV map at once, as one complex
+    column), while another thread counts every face-varying vertex's
+    corners.
 
     Parameters
     ----------
@@ -236,44 +279,85 @@ def limit_level(topo, ids, values):
     -------
     (n, k) float, the same dtype as ``values``
     """
-    cv, nxt = topo.corner_verts, topo.corner_next
-    _, rough_vert = _smooth_half_edges(topo, ids)
-    inner = ~rough_vert[cv]
-    n = topo.valence[cv].astype(np.float64)
-    quads = uniform_face_size(topo) == 4
-    if quads:
-        face_w = np.where(n == 4, 1.0 / 36.0, 1.0 / (n * (n + 5.0)))
-        edge_w = np.where(n == 4, 1.0 / 9.0, 4.0 * face_w)
-    else:
-        edge_w = np.where(n == 6, 1.0 / 12.0, 1.0 / (n + 3.0 / (8.0 * loop_beta(n))))
-        face_w = np.zeros_like(n)
-    own = 1.0 - n * (edge_w + face_w)  # per corner: its vertex's own weight, times 1/n below
-    out = values.astype(np.float64)
-    n_ids = values.shape[0]
-    touched = np.zeros(n_ids, dtype=bool)
-    touched[ids[inner]] = True
-    sums = np.zeros_like(out)
-    val = values.astype(np.float64)
-    # the gathers every column shares, once; then the columns side by side (threads)
-    ids_next = ids[nxt]
-    ids_far = ids[nxt[nxt]] if quads else None
-    own_n = own / n
-    inner_ids = ids[inner]
+    n_ids, width = values.shape
+    m = uniform_face_size(topo)
+    # two columns (a UV map) as one complex column: one gather and one sum for both
+    pair = width == 2 and values.dtype in (np.float32, np.float64)
+    columns = ([np.ascontiguousarray(values).view(np.result_type(values.dtype, 1j)).ravel()]
+               if pair else [values[:, k] for k in range(width)])
+    # two tasks side by side: np.bincount works without the interpreter lock, the
+    # block loops (and np.add.at) need it
+    def ring_sums():
+        return _rough_half_edges(topo, ids), [_ring_sums(topo, ids, col, m, n_ids)
+                                              for col in columns]
 
-    def column(k):
-        v = np.ascontiguousarray(val[:, k])
-        share = edge_w * v[ids_next] + own_n * v[ids]
-        if quads:
-            share += face_w * v[ids_far]
-        return np.bincount(inner_ids, weights=share[inner], minlength=n_ids)
-
-    width = values.shape[1]
+    tasks = [ring_sums, lambda: np.bincount(ids, minlength=n_ids)]
     together = threads.threads_for(ids.size * width, stencils.MIN_ENTRIES_PER_THREAD) > 1
-    for k, column_sums in enumerate(threads.run(column, range(width)) if together
-                                    else map(column, range(width))):
-        sums[:, k] = column_sums
-    out[touched] = sums[touched]
-    return out.astype(values.dtype)
+    (rough, sums), count = (threads.run(lambda task: task(), tasks) if together
+                            else [task() for task in tasks])
+    if pair:
+        sums = [sums[0].real, sums[0].imag]
+    # the weights per corner count (valence), from tables over the counts present
+    n = np.arange(int(count.max(initial=0)) + 1, dtype=np.float64)
+    n[0] = 1.0  # ids no corner has (unused slots): any finite weight, restored below
+    if m == 4:
+        ring_w = 1.0 / (n * (n + 5.0))
+        own_w = n / (n + 5.0)
+    else:
+        ring_w = 1.0 / (n + 3.0 / (8.0 * loop_beta(n)))
+        ring_w[6:7] = 1.0 / 12.0
+        own_w = 1.0 - n * ring_w
+    out = np.empty_like(values)
+    term = np.empty(min(_BLOCK, n_ids))
+    for a in range(0, n_ids, _BLOCK):
+        b = min(a + _BLOCK, n_ids)
+        c = count[a:b]
+        own, ring = own_w.take(c), ring_w.take(c)
+        block = values[a:b].astype(np.float64)
+        for k in range(width):
+            limit = block[:, k]
+            limit *= own
+            limit += np.multiply(ring, sums[k][a:b], out=term[:b - a])
+        out[a:b] = block
+    # seams, boundaries and unused slots keep their values
+    inner = count > 0
+    inner[ids[rough]] = False
+    if m is None:
+        inner[ids[topo.corner_next[rough]]] = False
+    else:  # the next corner inside faces of m corners, without corner_next
+        ends = rough + 1
+        ends[ends % m == 0] -= m
+        inner[ids[ends]] = False
+    keep = np.flatnonzero(~inner)
+    out[keep] = values[keep]
+    return out
+
+
+def _ring_sums(topo, ids, column, m, n_ids):
+    """Per face-varying vertex, over its corners: 4 times the value at the next
+    corner plus the one at the opposite corner (quads, ``m = 4``), else the
+    value at the next corner, for a column of per-id values (real or complex:
+    two columns); float64 (complex128), block by block (a shift inside each
+    face where all have ``m`` corners, gathers through ``corner_next`` where
+    they differ: ``m`` None).  ``np.add.at`` adds in the order ``np.bincount``
+    does, without a per-corner array of weights."""
+    wide = np.result_type(column.dtype, np.float64)
+    sums = np.zeros(n_ids, dtype=wide)
+    for a in range(0, ids.size, _BLOCK):
+        b = min(a + _BLOCK, ids.size)
+        if m is None:
+            s = column[ids[topo.corner_next[a:b]]].astype(wide, copy=False)
+        else:
+            g = column[ids[a:b]].astype(wide, copy=False)
+            s = _next_in_faces(g, m)
+        if m == 4:  # times 4 (by additions: exact, also for complex), plus the opposite corner
+            s += s
+            s += s
+            s4, g4 = s.reshape(-1, 4), g.reshape(-1, 4)
+            for j in range(4):
+                s4[:, j] += g4[:, j ^ 2]
+        np.add.at(sums, ids[a:b], s)
+    return sums
 
 
 def smooth_corners(plan, corner_values, single=False, limit=False):
