@@ -50,6 +50,7 @@ from . import stencils, threads
 from .creases import CORNER, CREASE, SHARPNESS_INFINITE, SMOOTH, vertex_rules
 from .loop import loop_beta
 from .normals import normalize, vertex_normals_at
+from .refinement import uniform_face_size
 from .schemes import SCHEMES
 from .stencils import StencilBuilder, table_from_pieces
 from .topology import INDEX, Topology
@@ -110,7 +111,7 @@ def limit_rules(topo, scheme, boundary_smooth="ALL", edge_sharpness=None,
 
 
 class LimitStencils:
-    """The limit masks of one finest level, as stencil tables.
+    """The limit masks of one finest level.
 
     Parameters
     ----------
@@ -123,11 +124,12 @@ class LimitStencils:
 
     Attributes
     ----------
-    position : StencilTable
-        ``(V, V)``: the limit point of every vertex from the level's vertices.
+    position : LimitMask
+        ``(V, V)``: the limit point of every vertex from the level's vertices
+        (applied like a stencil table, without building one).
     rule : (V,) int8
         Every vertex's rule (:func:`limit_rules`).
-    tangents : (StencilTable, StencilTable)
+    tangents : TangentMasks
         The two tangent masks (built on first use, see :meth:`surface_normals`).
 
     Notes
@@ -156,44 +158,7 @@ class LimitStencils:
         # sharpness from OpenSubdiv's infinite (10) on never decays to 0
         self._infinite = SHARPNESS_INFINITE - levels
         self._edge_sharpness, self._vertex_sharpness = edge_sharpness, vertex_sharpness
-        self.position = self._with_refined_rows(self._position_table(), 0)
-
-    # -- positions ----------------------------------------------------------
-    def _position_table(self):
-        topo, rule = self.topo, self.rule
-        v = topo.n_verts
-        b = StencilBuilder(v, v)
-        cv, nxt = topo.corner_verts, topo.corner_next
-        owner = cv
-        smooth = rule[owner] == SMOOTH
-        n = topo.vert_face_count.astype(np.float64)
-        if self.scheme == "CATMULL_CLARK":
-            # Halstead et al. 1993; OpenSubdiv's Scheme<CATMARK>::assignSmoothLimitMask
-            with np.errstate(divide="ignore", invalid="ignore"):  # n = 0: a vertex in no
-                face_w = 1.0 / (n * (n + 5.0))                   # face, not a SMOOTH row
-                face_w[n == 4] = 1.0 / 36.0
-                edge_w = np.where(n == 4, 1.0 / 9.0, 4.0 * face_w)
-                vert_w = np.where(n == 4, 4.0 / 9.0, 1.0 - n * (edge_w + face_w))
-        else:  # Loop 1987: chi = 1 / (n + 3 / (8 beta))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                edge_w = 1.0 / (n + 3.0 / (8.0 * loop_beta(np.maximum(n, 1))))
-            edge_w[n == 6] = 1.0 / 12.0
-            vert_w = np.where(n == 6, 0.5, 1.0 - n * edge_w)
-        rows = np.flatnonzero(rule == SMOOTH)
-        b.add(rows, rows, vert_w[rows])
-        c = np.flatnonzero(smooth)
-        b.add(cv[c], cv[nxt[c]], edge_w[cv[c]])  # each corner's leading edge: every edge once
-        if self.scheme == "CATMULL_CLARK":
-            b.add(cv[c], cv[nxt[nxt[c]]], face_w[cv[c]])  # the quad's opposite corner
-        # crease: the cubic B-spline curve's limit, 1/6, 2/3, 1/6
-        rows = np.flatnonzero(rule == CREASE)
-        b.add(rows, rows, 2.0 / 3.0)
-        for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
-            take = self.sharp & (rule[src] == CREASE)
-            b.add(src[take], dst[take], 1.0 / 6.0)
-        rows = np.flatnonzero(rule == CORNER)
-        b.add(rows, rows, 1.0)
-        return b.build(blocks=True)  # applied: laid out for threads now
+        self.position = LimitMask(self)
 
     # -- darts and semi-sharp vertices: refined on ---------------------------
     @cached_property
@@ -277,24 +242,6 @@ class LimitStencils:
             one_plane[rows] = plane
         return verts, ring, masks, one_plane
 
-    def _with_refined_rows(self, table, which):
-        """``table`` with the rows of :attr:`refined_on` replaced (0: position,
-        1, 2: the tangents)."""
-        verts, ring, masks, one_plane = self.refined_on
-        if which:  # an interior crease keeps the finest level's two sides
-            verts, ring, masks = verts[one_plane], ring[one_plane], masks[:, one_plane]
-        if verts.size == 0:
-            return table
-        keep = np.ones(table.n_rows, dtype=bool)
-        keep[verts] = False
-        take = keep[table.rows]
-        used = ring >= 0
-        rows = np.broadcast_to(verts[:, None], ring.shape)[used]
-        # the positions' table is applied (laid out for threads now); the tangents' maybe not
-        return table_from_pieces([table.rows[take], rows], [table.cols[take], ring[used]],
-                                 [table.weights[take], masks[which][used]],
-                                 table.n_rows, table.n_cols, None if which == 0 else 1)
-
     # -- tangents and normals ----------------------------------------------
     @cached_property
     def rings(self):
@@ -335,7 +282,8 @@ class LimitStencils:
         """:class:`TangentMasks`: the two tangent masks (OpenSubdiv's; refined on at
         darts and semi-sharp vertices)."""
         ring, t1, t2 = self._tangent_tables()
-        return TangentMasks(ring, self._with_refined_rows(t1, 1), self._with_refined_rows(t2, 2))
+        return TangentMasks(ring, with_refined_rows(t1, self.refined_on, 1),
+                            with_refined_rows(t2, self.refined_on, 2))
 
     @cached_property
     def _second_sector(self):
@@ -683,6 +631,213 @@ def refined_on_masks(scheme, faces, boundary, sharpness, vertex_sharpness,
     return final @ chain, one_plane
 
 
+def smooth_limit_weights(face_count, scheme):
+    """The smooth limit mask's weights, per vertex, of its face count ``n``.
+
+    Parameters
+    ----------
+    face_count : (V,) int
+    scheme : {'LOOP', 'CATMULL_CLARK'}
+
+    Returns
+    -------
+    vertex, edge, face : (V,) float
+        The vertex's own weight and that of each edge neighbour and (Catmull-
+        Clark; zeros for Loop) each face's opposite corner; meaningless for a
+        vertex in no face, which is no SMOOTH row.
+    """
+    n = np.asarray(face_count).astype(np.float64)
+    if scheme == "CATMULL_CLARK":
+        # Halstead et al. 1993; OpenSubdiv's Scheme<CATMARK>::assignSmoothLimitMask
+        with np.errstate(divide="ignore", invalid="ignore"):  # n = 0: a vertex in no
+            face_w = 1.0 / (n * (n + 5.0))                   # face, not a SMOOTH row
+            face_w[n == 4] = 1.0 / 36.0
+            edge_w = np.where(n == 4, 1.0 / 9.0, 4.0 * face_w)
+            vert_w = np.where(n == 4, 4.0 / 9.0, 1.0 - n * (edge_w + face_w))
+    else:  # Loop 1987: chi = 1 / (n + 3 / (8 beta))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            edge_w = 1.0 / (n + 3.0 / (8.0 * loop_beta(np.maximum(n, 1))))
+        edge_w[n == 6] = 1.0 / 12.0
+        vert_w = np.where(n == 6, 0.5, 1.0 - n * edge_w)
+        face_w = np.zeros_like(n)
+    return vert_w, edge_w, face_w
+
+
+def limit_position_table(topo, scheme, rule, sharp, smooth=True):
+    """The limit positions' table of a level (the masks of the module docstring).
+
+    Parameters
+    ----------
+    topo : Topology
+    scheme : {'LOOP', 'CATMULL_CLARK'}
+    rule : (V,) int8
+    sharp : (E,) bool
+        As :func:`limit_rules` returns them.
+    smooth : bool
+        Include the smooth rows (else only the creases' and corners').
+
+    Returns
+    -------
+    StencilTable
+    """
+    v = topo.n_verts
+    b = StencilBuilder(v, v)
+    if smooth:
+        cv, nxt = topo.corner_verts, topo.corner_next
+        vert_w, edge_w, face_w = smooth_limit_weights(topo.vert_face_count, scheme)
+        rows = np.flatnonzero(rule == SMOOTH)
+        b.add(rows, rows, vert_w[rows])
+        c = np.flatnonzero(rule[cv] == SMOOTH)
+        b.add(cv[c], cv[nxt[c]], edge_w[cv[c]])  # each corner's leading edge: every edge once
+        if scheme == "CATMULL_CLARK":
+            b.add(cv[c], cv[nxt[nxt[c]]], face_w[cv[c]])  # the quad's opposite corner
+    # crease: the cubic B-spline curve's limit, 1/6, 2/3, 1/6
+    rows = np.flatnonzero(rule == CREASE)
+    b.add(rows, rows, 2.0 / 3.0)
+    for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
+        take = sharp & (rule[src] == CREASE)
+        b.add(src[take], dst[take], 1.0 / 6.0)
+    rows = np.flatnonzero(rule == CORNER)
+    b.add(rows, rows, 1.0)
+    return b.build(blocks=smooth)  # the whole table is applied: laid out for threads
+
+
+def with_refined_rows(table, refined_on, which):
+    """``table`` with the rows of ``refined_on`` (:attr:`LimitStencils.refined_on`)
+    replaced: ``which`` 0 for the positions, 1 and 2 for the tangents."""
+    verts, ring, masks, one_plane = refined_on
+    if which:  # an interior crease keeps the finest level's two sides
+        verts, ring, masks = verts[one_plane], ring[one_plane], masks[:, one_plane]
+    if verts.size == 0:
+        return table
+    keep = np.ones(table.n_rows, dtype=bool)
+    keep[verts] = False
+    take = keep[table.rows]
+    used = ring >= 0
+    rows = np.broadcast_to(verts[:, None], ring.shape)[used]
+    # the positions' table is applied (laid out for threads now); the tangents' maybe not
+    return table_from_pieces([table.rows[take], rows], [table.cols[take], ring[used]],
+                             [table.weights[take], masks[which][used]],
+                             table.n_rows, table.n_cols, None if which == 0 else 1)
+
+
+class LimitMask:
+    """The limit positions' mask of a level (``(V, V)``), applied without a table.
+
+    A smooth vertex's limit is ``w_v v + w_e (sum of edge neighbours) + w_f (sum
+    of opposite corners)`` with weights of its face count only
+    (:func:`smooth_limit_weights`), and on the finest level of
+    Catmull-Clark (quads) or Loop (triangles) every corner's next corner is an
+    edge neighbour of its vertex and, in a quad, the corner after it the
+    opposite one, each once.  So :meth:`apply` gathers every corner's value,
+    shifts it inside its face, sums per vertex (``bincount``) and weighs: no
+    table of 9 entries per vertex is built or kept (at 500k faces that table
+    is 4.5M entries, 100 MB).  Creases, corners and the refined-on rows (few)
+    are a small table on top.  The whole table (:attr:`table`) is built on
+    first use, for the callers that read the entries (the spherical average,
+    the deforming result's gathers) and where the faces are not all quads or
+    all triangles (no level refined).
+
+    Same interface as :class:`.stencils.StencilTable` (``apply``, ``rows``,
+    ``cols``, ``weights``, ``nnz``, ``blocks``, ``entry_counts``, ``row``).
+    """
+
+    def __init__(self, limit):
+        # what the whole table is made of, not the LimitStencils (which holds the mask:
+        # a cycle would keep a plan of hundreds of MB alive until the garbage collector)
+        topo = limit.topo
+        self._parts = (topo, limit.scheme, limit.rule, limit.sharp, limit.refined_on)
+        self._corner_verts = topo.corner_verts
+        self.n_rows = self.n_cols = topo.n_verts
+        self._table = None
+        size = 4 if limit.scheme == "CATMULL_CLARK" else 3
+        from_ring = topo.n_faces > 0 and uniform_face_size(topo) == size
+        self._ring = None
+        if from_ring:
+            smooth = limit.rule == SMOOTH
+            verts = limit.refined_on[0]
+            smooth[verts] = False  # refined on: rows of their own
+            vert_w, edge_w, face_w = smooth_limit_weights(topo.vert_face_count, limit.scheme)
+            # Catmull-Clark's edge weight is 4 face weights for every n: one weight per
+            # vertex on (4 x next corner + opposite corner); Loop's on the next corner
+            ring_w = face_w if size == 4 else edge_w
+            self._ring = (np.where(smooth, vert_w, 0.0), np.where(smooth, ring_w, 0.0), size)
+            self._rest = with_refined_rows(
+                limit_position_table(topo, limit.scheme, limit.rule, limit.sharp, smooth=False),
+                limit.refined_on, 0)
+
+    @property
+    def table(self):
+        """StencilTable: the whole mask as a table (built on first use, kept)."""
+        if self._table is None:
+            topo, scheme, rule, sharp, refined_on = self._parts
+            self._table = with_refined_rows(limit_position_table(topo, scheme, rule, sharp),
+                                            refined_on, 0)
+        return self._table
+
+    rows = property(lambda self: self.table.rows)
+    cols = property(lambda self: self.table.cols)
+    weights = property(lambda self: self.table.weights)
+    nnz = property(lambda self: self.table.nnz)
+    blocks = property(lambda self: self.table.blocks)
+
+    def entry_counts(self):
+        """(n_rows,) int: the table's entries per row (:meth:`StencilTable.entry_counts`)."""
+        return self.table.entry_counts()
+
+    def row(self, r):
+        """One row as ``{column: weight}`` (:meth:`StencilTable.row`)."""
+        return self.table.row(r)
+
+    def apply(self, values):
+        """The limit of per-vertex values (:meth:`StencilTable.apply`).
+
+        Parameters
+        ----------
+        values : (V,) or (V, k) array
+
+        Returns
+        -------
+        (V,) or (V, k) float64 array
+            Column-major for (V, k), as a table's.
+        """
+        if self._ring is None:
+            return self.table.apply(values)
+        values = np.asarray(values, dtype=np.float64)
+        if values.shape[0] != self.n_cols:
+            raise ValueError(f"expected {self.n_cols} values, got {values.shape[0]}")
+        vert_w, ring_w, size = self._ring
+        cv = self._corner_verts
+        columns = [values] if values.ndim == 1 else [
+            np.ascontiguousarray(values[:, k]) for k in range(values.shape[1])]
+        out = np.empty((len(columns), self.n_rows))
+
+        def column(k):
+            corner = columns[k][cv].reshape(-1, size)  # every corner's value, per face
+            ring = np.empty_like(corner)
+            ring[:, :-1] = corner[:, 1:]  # the next corner: an edge neighbour
+            ring[:, -1] = corner[:, 0]
+            if size == 4:  # 4 x the next corner + the opposite corner
+                ring *= 4.0
+                ring[:, :2] += corner[:, 2:]
+                ring[:, 2:] += corner[:, :2]
+            del corner
+            sums = np.bincount(cv, weights=ring.ravel(), minlength=self.n_rows)
+            np.multiply(sums, ring_w, out=out[k])
+            out[k] += vert_w * columns[k]
+
+        work = cv.size * len(columns)
+        if len(columns) > 1 and threads.threads_for(work, stencils.MIN_ENTRIES_PER_THREAD) > 1:
+            threads.run(column, range(len(columns)))
+        else:
+            for k in range(len(columns)):
+                column(k)
+        if self._rest.nnz:
+            rest = self._rest.apply(values)
+            out += rest if values.ndim == 1 else rest.T
+        return out[0] if values.ndim == 1 else out.T
+
+
 def _smooth_ring(topo, smooth, rank, scheme):
     """The entries of the smooth tangent masks, per corner of the ``smooth`` vertices.
 
@@ -962,5 +1117,6 @@ def crease_tangent_weights(cc, place, size):
     return edge, np.zeros_like(edge), trail, vertex
 
 
-__all__ = ["LIMIT_SCHEMES", "LimitStencils", "finest_sharpness", "limit_rules", "corner_ranks",
-           "smooth_tangent_weights", "crease_tangent_weights"]
+__all__ = ["LIMIT_SCHEMES", "LimitStencils", "LimitMask", "TangentMasks", "finest_sharpness",
+           "limit_rules", "limit_position_table", "smooth_limit_weights", "with_refined_rows",
+           "corner_ranks", "smooth_tangent_weights", "crease_tangent_weights"]

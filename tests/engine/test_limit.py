@@ -531,3 +531,22 @@ def test_smooth_tangent_weights_of_a_large_mesh_follow_the_documented_formula():
         assert np.allclose(edge, (np.sin if second else np.cos)(i * t), atol=1e-12)
     quarter = (n == 4) & (i % 4 == 1)  # exact at quarter turns
     assert np.all(smooth_tangent_weights("LOOP", i, n)[0][quarter] == 0.0)
+
+
+@pytest.mark.parametrize("scheme, mesh", [("CATMULL_CLARK", quad_grid(5, 4)),
+                                          ("LOOP", triangle_grid(4, 4))])
+def test_the_limit_mask_without_a_table_gives_its_table_s_values(scheme, mesh):
+    # boundary creases, corners, semi-sharp creases refined on and smooth vertices of
+    # several face counts: the mask's per-corner sums equal its whole table's rows
+    p, cv, fo = mesh
+    p = np.array(p, dtype=float)
+    p[:, 2] = np.sin(p[:, 0]) * np.cos(0.7 * p[:, 1])
+    creases, _ = crease_input(p, cv, fo, 3, [2.5, 1.25, 10.0], corner_every=11)
+    r = subdivide(p, cv, fo, scheme=scheme, levels=1, creases=creases)
+    mask = r.plan.limit_stencils().position
+    assert mask._table is None and mask._ring is not None
+    rules = set(np.unique(r.plan.limit_stencils().rule).tolist())
+    assert rules == {0, 1, 2} and r.plan.limit_stencils().refined_on[0].size > 0
+    q = r.refined_positions
+    assert np.allclose(mask.apply(q), mask.table.apply(q), rtol=0, atol=1e-14)
+    assert np.allclose(mask.apply(q[:, 0]), mask.table.apply(q[:, 0]), rtol=0, atol=1e-14)

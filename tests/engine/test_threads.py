@@ -68,11 +68,8 @@ def run_case(scheme, n_threads, **settings):
 
 
 def tables_of(result):
-    plan = result.plan
-    tables = [level.stencil for level in plan.levels]
-    if plan.has_limit and result.has_limit_normals:
-        tables.append(plan.limit_stencils().position)
-    return tables
+    """The stencil tables a run applied (the limit mask is applied without one)."""
+    return [level.stencil for level in result.plan.levels]
 
 
 @pytest.mark.parametrize("n", COUNTS)
@@ -161,11 +158,20 @@ def test_large_tables_are_laid_out_in_one_block_per_thread(small_blocks, scheme)
     assert all(len(t.blocks[0]) == 4 for t in tables_of(result) if t.nnz > 3 * 64)
 
 
-def test_limit_tables_built_beside_the_levels_are_laid_out_for_the_threads(small_blocks):
-    p, cv, fo, _ = spot_uv()  # built by a pool thread, before any apply
-    table = with_threads(
-        2, lambda: Plan(p.shape[0], cv, fo, Settings(levels=2)).limit_stencils().position)
-    assert len(table.blocks[0]) == 3
+def test_the_limit_mask_is_applied_without_building_its_table(small_blocks):
+    p, cv, fo, _ = spot_uv()  # the mask built by a pool thread beside the levels
+    result = with_threads(2, lambda: subdivide(p, cv, fo, levels=2))
+    assert result.has_limit_normals
+    assert result.plan.limit_stencils().position._table is None
+
+
+@pytest.mark.parametrize("n", COUNTS)
+def test_the_limit_mask_of_several_columns_is_bit_identical_to_one_thread(small_blocks, n):
+    p, cv, fo, _ = spot_uv()
+    mask = with_threads(1, lambda: Plan(p.shape[0], cv, fo, Settings(levels=2))).limit_stencils()
+    q = with_threads(1, lambda: subdivide(p, cv, fo, levels=2)).refined_positions
+    assert np.array_equal(with_threads(n, lambda: mask.position.apply(q)),
+                          with_threads(1, lambda: mask.position.apply(q)))
 
 
 def test_tables_below_the_threshold_are_applied_in_one_thread():
