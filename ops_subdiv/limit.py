@@ -160,6 +160,34 @@ class LimitStencils:
         self._edge_sharpness, self._vertex_sharpness = edge_sharpness, vertex_sharpness
         self.position = LimitMask(self)
 
+    @cached_property
+    def corner_ring(self):
+        """Every corner's two ring vertices: the next corner's vertex (an edge
+        neighbour of the corner's vertex) and, for quads, the opposite corner's
+        (None for Loop).
+
+        Returns
+        -------
+        after, opposite : (C,) int
+            Made by shifting the corners inside their faces when all faces have
+            the scheme's size (no gather), else through ``corner_next``.
+        """
+        topo = self.topo
+        cv = topo.corner_verts
+        size = 4 if self.scheme == "CATMULL_CLARK" else 3
+        if uniform_face_size(topo) == size:
+            faces = cv.reshape(-1, size)
+            after = np.empty_like(faces)
+            after[:, :-1], after[:, -1] = faces[:, 1:], faces[:, 0]
+            opposite = None
+            if size == 4:
+                opposite = np.empty_like(faces)
+                opposite[:, :2], opposite[:, 2:] = faces[:, 2:], faces[:, :2]
+                opposite = opposite.ravel()
+            return after.ravel(), opposite
+        nxt = topo.corner_next
+        return cv[nxt], (cv[nxt[nxt]] if size == 4 else None)
+
     # -- darts and semi-sharp vertices: refined on ---------------------------
     @cached_property
     def refined_on(self):
@@ -330,7 +358,7 @@ class LimitStencils:
         smooth = rule == SMOOTH
         verts, _, _, one_plane = self.refined_on
         smooth[verts[one_plane]] = False
-        ring = _smooth_ring(topo, smooth, rank, scheme)
+        ring = _smooth_ring(topo, smooth, rank, scheme, self.corner_ring)
 
         t1, t2 = StencilBuilder(v, v), StencilBuilder(v, v)
 
@@ -729,10 +757,12 @@ class LimitMask:
     (:func:`smooth_limit_weights`), and on the finest level of
     Catmull-Clark (quads) or Loop (triangles) every corner's next corner is an
     edge neighbour of its vertex and, in a quad, the corner after it the
-    opposite one, each once.  So :meth:`apply` gathers every corner's value,
-    shifts it inside its face, sums per vertex (``bincount``) and weighs: no
-    table of 9 entries per vertex is built or kept (at 500k faces that table
-    is 4.5M entries, 100 MB).  Creases, corners and the refined-on rows (few)
+    opposite one, each once.  So :meth:`apply` gathers, per corner, the value
+    of its next corner's vertex (Catmull-Clark: four times it plus the
+    opposite corner's; :attr:`LimitStencils.corner_ring`), sums per vertex
+    (``bincount``) and weighs: no table of 9 entries per vertex is built or
+    kept (at 500k faces that table is 4.5M entries, 100 MB, against the two
+    corner arrays' 32 MB, which the tangent masks share).  Creases, corners and the refined-on rows (few)
     are a small table on top.  The whole table (:attr:`table`) is built on
     first use, for the callers that read the entries (the spherical average,
     the deforming result's gathers) and where the faces are not all quads or
@@ -761,7 +791,8 @@ class LimitMask:
             # Catmull-Clark's edge weight is 4 face weights for every n: one weight per
             # vertex on (4 x next corner + opposite corner); Loop's on the next corner
             ring_w = face_w if size == 4 else edge_w
-            self._ring = (np.where(smooth, vert_w, 0.0), np.where(smooth, ring_w, 0.0), size)
+            self._ring = (np.where(smooth, vert_w, 0.0), np.where(smooth, ring_w, 0.0),
+                          *limit.corner_ring)
             self._rest = with_refined_rows(
                 limit_position_table(topo, limit.scheme, limit.rule, limit.sharp, smooth=False),
                 limit.refined_on, 0)
@@ -806,23 +837,20 @@ class LimitMask:
         values = np.asarray(values, dtype=np.float64)
         if values.shape[0] != self.n_cols:
             raise ValueError(f"expected {self.n_cols} values, got {values.shape[0]}")
-        vert_w, ring_w, size = self._ring
+        vert_w, ring_w, after, opposite = self._ring
         cv = self._corner_verts
         columns = [values] if values.ndim == 1 else [
             np.ascontiguousarray(values[:, k]) for k in range(values.shape[1])]
         out = np.empty((len(columns), self.n_rows))
 
         def column(k):
-            corner = columns[k][cv].reshape(-1, size)  # every corner's value, per face
-            ring = np.empty_like(corner)
-            ring[:, :-1] = corner[:, 1:]  # the next corner: an edge neighbour
-            ring[:, -1] = corner[:, 0]
-            if size == 4:  # 4 x the next corner + the opposite corner
+            # Catmull-Clark: 4 x the next corner + the opposite corner; Loop: the next
+            ring = np.take(columns[k], after, out=stencils.scratch(cv.size), mode="clip")
+            if opposite is not None:
                 ring *= 4.0
-                ring[:, :2] += corner[:, 2:]
-                ring[:, 2:] += corner[:, :2]
-            del corner
-            sums = np.bincount(cv, weights=ring.ravel(), minlength=self.n_rows)
+                ring += np.take(columns[k], opposite, out=stencils.scratch(cv.size, slot=1),
+                                mode="clip")
+            sums = np.bincount(cv, weights=ring, minlength=self.n_rows)
             np.multiply(sums, ring_w, out=out[k])
             out[k] += vert_w * columns[k]
 
@@ -838,7 +866,7 @@ class LimitMask:
         return out[0] if values.ndim == 1 else out.T
 
 
-def _smooth_ring(topo, smooth, rank, scheme):
+def _smooth_ring(topo, smooth, rank, scheme, corner_ring):
     """The entries of the smooth tangent masks, per corner of the ``smooth`` vertices.
 
     Returns
@@ -849,14 +877,15 @@ def _smooth_ring(topo, smooth, rank, scheme):
         and the (4, k) weights of those two in the first and the second
         tangent (:func:`smooth_tangent_weights`; Loop's face rows are 0).
     """
-    cv, nxt = topo.corner_verts, topo.corner_next
+    cv = topo.corner_verts
     cc = scheme == "CATMULL_CLARK"
     every = bool(smooth.all())
     c = None if every else np.flatnonzero(smooth[cv])
     pick = (lambda a: a) if every else (lambda a: a[c])
+    after, opposite = corner_ring
     rows = pick(cv)
-    edge = pick(cv[nxt])
-    face = pick(cv[nxt[nxt]]) if cc else None
+    edge = pick(after)
+    face = pick(opposite) if cc else None
     n = topo.vert_face_count[rows]
     weights = np.zeros((4, rows.size))
     for k, second in ((0, False), (1, True)):

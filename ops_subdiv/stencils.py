@@ -43,30 +43,48 @@ _SAMPLE_STRIDE = 61
 _FEW_BLOCKS = 6
 
 _scratch = threading.local()
+#: every thread's dict of work arrays, so that :func:`release_scratch` frees the
+#: pool threads' too
+_all_scratch = []
+_scratch_lock = threading.Lock()
 
 
-def scratch(size, dtype=np.float64):
+def _buffers():
+    """This thread's dict of work arrays (registered on first use)."""
+    buffers = getattr(_scratch, "buffers", None)
+    if buffers is None:
+        buffers = _scratch.buffers = {}
+        with _scratch_lock:
+            _all_scratch.append(buffers)
+    return buffers
+
+
+def scratch(size, dtype=np.float64, slot=0):
     """A work array of ``size`` entries, reused from call to call.
 
     Applying a table needs one temporary as long as the table; on a large
     mesh, allocating (and first touching) a fresh one per column and level
     costs about as much as the multiplication it holds.  The array grows as
-    needed and is kept (per thread and dtype: float64 values, or INDEX rows)
-    until :func:`release_scratch`.  Its contents are garbage.
+    needed and is kept (per thread, dtype and ``slot``: float64 values, or
+    INDEX rows; a second slot for a second temporary at once) until
+    :func:`release_scratch`.  Its contents are garbage.
     """
-    name = "buffer" if dtype == np.float64 else "buffer_" + np.dtype(dtype).str
-    buffer = getattr(_scratch, name, None)
+    buffers = _buffers()
+    name = (np.dtype(dtype).str, slot)
+    buffer = buffers.get(name)
     if buffer is None or buffer.size < size:
-        buffer = np.empty(max(size, 1), dtype=dtype)
-        setattr(_scratch, name, buffer)
+        buffers[name] = None  # the old one freed before the new one is made
+        buffer = buffers[name] = np.empty(max(size, 1), dtype=dtype)
     return buffer[:size]
 
 
 def release_scratch():
-    """Free the work arrays of :func:`scratch` in this thread (e.g. after a run).
-    The pool's threads keep theirs until they end."""
-    for name in list(vars(_scratch)):
-        setattr(_scratch, name, None)
+    """Free the work arrays of :func:`scratch`, of every thread (e.g. after a run).
+
+    A thread still working keeps the array it holds until it is done with it."""
+    with _scratch_lock:
+        for buffers in _all_scratch:
+            buffers.clear()
 
 
 def row_sums(rows, values, n_rows):

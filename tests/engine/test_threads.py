@@ -326,3 +326,11 @@ def test_run_blocks_covers_every_block():
     threads.set_max_threads(2)
     assert threads.run_blocks(lambda a, b: (a, b), [0, 3, 3, 10]) == [(0, 3), (3, 3), (3, 10)]
 
+
+
+def test_release_scratch_frees_the_pool_threads_work_arrays_too():
+    threads.set_max_threads(2)
+    held = threads.run(lambda _: stencils.scratch(10_000).base, range(4))
+    assert any(a is not None for a in held)
+    stencils.release_scratch()
+    assert all(not buffers for buffers in stencils._all_scratch)
