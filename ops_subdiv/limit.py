@@ -933,14 +933,17 @@ class TangentMasks:
         out = [np.empty((self.n_rows, 3)), np.empty((self.n_rows, 3))]
         w = self.weights
 
-        def axis(a):
+        def axis(a):  # work arrays, not fresh ones (:func:`.stencils.scratch`)
             column = np.ascontiguousarray(p[:, a])
-            at_edge = column[self.edge]
-            at_face = None if self.face is None else column[self.face]
+            size = self.rows.size
+            at_edge = np.take(column, self.edge, out=stencils.scratch(size), mode="clip")
+            at_face = None if self.face is None else np.take(
+                column, self.face, out=stencils.scratch(size, slot=1), mode="clip")
+            share, term = stencils.scratch(size, slot=2), stencils.scratch(size, slot=3)
             for k in range(2):
-                share = at_edge * w[2 * k]
+                np.multiply(at_edge, w[2 * k], out=share)
                 if at_face is not None:
-                    share += at_face * w[2 * k + 1]
+                    share += np.multiply(at_face, w[2 * k + 1], out=term)
                 out[k][:, a] = np.bincount(self.rows, weights=share, minlength=self.n_rows)
 
         work = self.rows.size * 3
