@@ -192,6 +192,7 @@ def one_run(addon, base, scheme, levels, timings):
     """The operator's steps one by one (as in run.py), timing each."""
     from subdivision_shading import mesh_io, run
     from subdivision_shading.ops_subdiv import Settings, subdivide
+    from subdivision_shading.ops_subdiv.stencils import release_scratch
     obj = new_object(base, "phases")
     t0 = time.perf_counter()
     mesh_input = mesh_io.read_mesh(obj.data, triangles_only=scheme != "CATMULL_CLARK")
@@ -201,6 +202,7 @@ def one_run(addon, base, scheme, levels, timings):
                        defer_surface=True)
     t2 = time.perf_counter()
     output = mesh_io.build_output(mesh_input, result, False, "PRESERVE_BOUNDARIES")  # as the operator
+    release_scratch()  # as run.apply does before the writes
     t3 = time.perf_counter()
     finished = []
     mesh_io.write_mesh(obj.data, output, obj, lambda mesh: finished.append(
@@ -332,7 +334,9 @@ def main(argv):
     threads = addon.ops_subdiv.threads.max_threads()
     print(f"Blender {bpy.app.version_string}, numpy {np.__version__}, {os.cpu_count()} cores, "
           f"{threads} engine thread{'s' if threads > 1 else ''}, "
-          f"median of {args.repeats} interleaved runs", file=sys.stderr)
+          f"median of {args.repeats} interleaved runs"
+          + (f", GLIBC_TUNABLES={os.environ['GLIBC_TUNABLES']}"
+             if os.environ.get("GLIBC_TUNABLES") else ""), file=sys.stderr)
     rows = []
     for size in args.sizes.split(","):
         for scheme, mesh_name, levels in CASES[size]:

@@ -6,7 +6,8 @@ Blender's bpy module.  ``bash benchmarks/run_libs.sh`` sets it up and runs:
 
 * this script in the bpy venv with ``--ours``: our engine alone, arrays in and
   arrays out, positions *and* normals (the default LINEAR normals from the
-  base mesh, blend weights ALL);
+  base mesh, blend weights ALL); Loop both on its limit surface (the default)
+  and without it (the refinement, the positions the libraries compute);
 * this script in the libraries' venv with ``--libs``: ``igl.loop``
   (positions only), VTK's ``vtkLoopSubdivisionFilter`` and
   ``vtkButterflySubdivisionFilter`` (positions only).
@@ -56,10 +57,14 @@ def ours(repeats):
     for name, levels in CASES:
         v, f = triangles(name)
         cv, fo = f.ravel(), np.arange(0, f.size + 1, 3)
-        for scheme in ("LOOP", "BUTTERFLY"):
-            t, r = median_time(lambda: subdivide(v, cv, fo, scheme=scheme, levels=levels), repeats)
-            yield dict(tool=f"ours {scheme.lower()} (+normals)", mesh=name, levels=levels,
-                       faces=int(r.n_faces), seconds=t)
+        # Loop on the limit surface (the default) and Loop's refinement, the positions
+        # igl.loop and VTK compute; Butterfly interpolates (no limit step)
+        for scheme, limit, label in (("LOOP", True, "ours loop (+normals, limit)"),
+                                     ("LOOP", False, "ours loop (+normals, refined)"),
+                                     ("BUTTERFLY", True, "ours butterfly (+normals)")):
+            t, r = median_time(lambda: subdivide(v, cv, fo, scheme=scheme, levels=levels,
+                                                 use_limit_surface=limit), repeats)
+            yield dict(tool=label, mesh=name, levels=levels, faces=int(r.n_faces), seconds=t)
 
 
 def vtk_polydata(v, f):

@@ -131,8 +131,9 @@ def vertex_rules(topo, edge_sharpness, vertex_sharpness):
     -------
     (V,) int8
     """
-    sharp = np.repeat(edge_sharpness > 0, 2)
-    count = np.bincount(topo.edges.ravel(), weights=sharp, minlength=topo.n_verts)
+    # the sharp edges' ends only (mostly few: boundaries, creases), not every edge weighed
+    count = np.bincount(topo.edges[np.asarray(edge_sharpness) > 0].ravel(),
+                        minlength=topo.n_verts)
     rule = np.full(topo.n_verts, SMOOTH, dtype=np.int8)
     rule[count == 2] = CREASE
     rule[(count > 2) | (vertex_sharpness > 0)] = CORNER
