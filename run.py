@@ -828,7 +828,7 @@ def apply(context, objects, props, keep_cage=True):
         return record.ok, record.reports
     finally:
         _running = False
-        release_scratch()  # the engine's work array (ops_subdiv.stencils)
+        release_scratch()  # the engine's work arrays (ops_subdiv.stencils), every thread's
 
 
 _running = False
@@ -843,6 +843,7 @@ def _apply(context, objects, props, keep_cage, reports, record):
         except Cancel as error:
             reports.append(('ERROR', str(error)))
             return False, messages.ordered_reports(reports)
+        release_scratch()  # the engine's work arrays, before the output meshes are made
         try:
             plan_writes(jobs, props, keep_cage)
             deforming = write_all(jobs, props, keep_cage, progress)
