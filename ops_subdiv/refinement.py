@@ -247,6 +247,14 @@ def _half_edge_corners(topo, start_child, end_child):
     return out
 
 
+def _child_boundary_edges(topo):
+    """Which edges of the split mesh have no twin: the two halves of every parent
+    edge without one (:func:`_half_edge_corners` gives them none), never an
+    inner edge (one per parent corner, inside a parent face)."""
+    return np.concatenate([np.repeat(topo.boundary_edge, 2),
+                           np.zeros(topo.n_corners, dtype=bool)])
+
+
 def _linear_table(topo, with_face_points):
     v, e = topo.n_verts, topo.n_edges
     n_rows = v + e + (topo.n_faces if with_face_points else 0)
@@ -338,22 +346,26 @@ def triangle_split(topo):
     inner += v
 
     def derive():  # holds only the parent, which the plan keeps anyway
+        efc = topo.edge_face_count
+        return (np.concatenate([topo.valence, 2 + 2 * efc]),
+                np.concatenate([topo.vert_face_count, 3 * efc]),
+                np.concatenate([topo.boundary_vert, topo.boundary_edge]),
+                np.concatenate([np.repeat(efc, 2), np.full(topo.n_corners, 2, dtype=INDEX)]),
+                _child_boundary_edges(topo))
+
+    def derive_corners():
         allc = np.arange(topo.n_corners, dtype=INDEX)
         in_face = allc + allc // 3  # child face of corner c's corner triangle
         prev, nxt = topo.corner_prev, topo.corner_next
         inner_corners = np.stack([3 * in_face + 1,
                                   3 * (4 * (allc // 3) + 3) + (prev - 3 * (allc // 3))], axis=1)
-        efc = topo.edge_face_count
-        return (np.concatenate([_half_edge_corners(topo, 3 * in_face, 3 * (nxt + nxt // 3) + 2),
-                                inner_corners]),
-                np.concatenate([topo.valence, 2 + 2 * efc]),
-                np.concatenate([topo.vert_face_count, 3 * efc]),
-                np.concatenate([topo.boundary_vert, topo.boundary_edge]),
-                np.concatenate([np.repeat(efc, 2), np.full(topo.n_corners, 2, dtype=INDEX)]))
+        return np.concatenate([_half_edge_corners(topo, 3 * in_face, 3 * (nxt + nxt // 3) + 2),
+                               inner_corners])
 
     child_topo = Topology.from_parts(
         n_verts=v + topo.n_edges, corner_verts=cverts, face_size=3,
-        edges=np.concatenate([_halves(topo), inner]), corner_edge=cedge.ravel(), derive=derive)
+        edges=np.concatenate([_halves(topo), inner]), corner_edge=cedge.ravel(), derive=derive,
+        derive_corners=derive_corners)
 
     return Refinement(
         parent=topo,
@@ -407,18 +419,23 @@ def quad_split(topo):
     inner = np.stack([v + ce, v + e + topo.corner_face], axis=1)
 
     def derive():  # holds only the parent, which the plan keeps anyway
-        c, nxt, efc = np.arange(n, dtype=INDEX), topo.corner_next, topo.edge_face_count
-        return (np.concatenate([_half_edge_corners(topo, 4 * c, 4 * nxt + 3),
-                                np.stack([4 * c + 1, 4 * nxt + 2], axis=1)]),
-                np.concatenate([topo.valence, 2 + efc, topo.face_sizes]),
+        efc = topo.edge_face_count
+        return (np.concatenate([topo.valence, 2 + efc, topo.face_sizes]),
                 np.concatenate([topo.vert_face_count, 2 * efc, topo.face_sizes]),
                 np.concatenate([topo.boundary_vert, topo.boundary_edge,
                                 np.zeros(f, dtype=bool)]),
-                np.concatenate([np.repeat(efc, 2), np.full(n, 2, dtype=INDEX)]))
+                np.concatenate([np.repeat(efc, 2), np.full(n, 2, dtype=INDEX)]),
+                _child_boundary_edges(topo))
+
+    def derive_corners():
+        c, nxt = np.arange(n, dtype=INDEX), topo.corner_next
+        return np.concatenate([_half_edge_corners(topo, 4 * c, 4 * nxt + 3),
+                               np.stack([4 * c + 1, 4 * nxt + 2], axis=1)])
 
     child_topo = Topology.from_parts(
         n_verts=v + e + f, corner_verts=child.ravel(), face_size=4,
-        edges=np.concatenate([_halves(topo), inner]), corner_edge=cedge.ravel(), derive=derive)
+        edges=np.concatenate([_halves(topo), inner]), corner_edge=cedge.ravel(), derive=derive,
+        derive_corners=derive_corners)
     return Refinement(
         parent=topo,
         topology=child_topo,

@@ -269,7 +269,8 @@ class Topology:
                                          minlength=v) > 0
 
     @classmethod
-    def from_parts(cls, n_verts, corner_verts, face_size, edges, corner_edge, derive):
+    def from_parts(cls, n_verts, corner_verts, face_size, edges, corner_edge, derive,
+                   derive_corners):
         """A topology whose edges are already known (a refined level).
 
         No sorting and no checks: the caller guarantees a consistent mesh
@@ -277,11 +278,13 @@ class Topology:
         pairs but need not be in lexicographic order (nor unique: the halves
         of a degenerate edge join the same two vertices).
 
-        ``derive()`` returns ``(edge_corners, valence, vert_face_count,
-        boundary_vert, edge_face_count)``; it is called on first use of any
-        of them, which a level that is refined further needs and the finest
-        level mostly does not (one array of two corners per edge is as large
-        as the edges).
+        ``derive()`` returns ``(valence, vert_face_count, boundary_vert,
+        edge_face_count, boundary_edge)``, and ``derive_corners()`` the
+        ``edge_corners``; each is called on first use of what it gives: a
+        level that is refined further needs both, the finest level the counts
+        (for its limit masks) and the corners only for what walks its edges
+        (twins: UV smoothing, the tangent masks), as one array of two corners
+        per edge is as large as the edges.
         """
         self = cls.__new__(cls)
         self.n_verts = int(n_verts)
@@ -290,7 +293,7 @@ class Topology:
         self.n_corners, self.n_faces = n, n // face_size
         self.face_offsets = np.arange(0, n + 1, face_size, dtype=INDEX)
         self.edges, self.corner_edge = edges, corner_edge
-        self._derive = derive
+        self._derive, self._derive_corners = derive, derive_corners
         # the per-corner links, twins and edge flags are computed on first use too
         return self
 
@@ -302,23 +305,25 @@ class Topology:
 
     @cached_property
     def edge_corners(self):
-        return self._derived[0]
+        out = self._derive_corners()
+        self._derive_corners = None
+        return out
 
     @cached_property
     def valence(self):
-        return self._derived[1]
+        return self._derived[0]
 
     @cached_property
     def vert_face_count(self):
-        return self._derived[2]
+        return self._derived[1]
 
     @cached_property
     def edge_face_count(self):
-        return self._derived[4]
+        return self._derived[3]
 
     @cached_property
     def boundary_vert(self):
-        return self._derived[3]
+        return self._derived[2]
 
     @cached_property
     def face_sizes(self):
@@ -342,7 +347,7 @@ class Topology:
 
     @cached_property
     def boundary_edge(self):
-        return self.edge_corners[:, 1] < 0
+        return self._derived[4]  # a refined level's (the others set it when built)
 
     @cached_property
     def corner_twin(self):

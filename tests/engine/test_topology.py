@@ -4,8 +4,8 @@ what building the topology from scratch (by sorting) gives."""
 import numpy as np
 import pytest
 
-from meshes import quad_grid, read_obj, triangle_grid
-from ops_subdiv import loop
+from meshes import bowtie, fin, quad_grid, read_obj, repeated_corner, triangle_grid, triangulated
+from ops_subdiv import Plan, Settings, loop
 from ops_subdiv import catmull_clark
 from ops_subdiv.topology import Topology
 
@@ -113,3 +113,25 @@ def test_the_clean_up_keeps_every_vertex_and_gives_the_topology_of_its_faces(nam
     fresh = Topology(c.n_verts, c.corner_verts, c.face_offsets)
     for name_ in ("edges", "corner_edge", "edge_corners", "corner_twin", "valence"):
         assert np.array_equal(getattr(c.topology, name_), getattr(fresh, name_))
+
+
+@pytest.mark.parametrize("mesh, scheme", [
+    (lambda: read_obj("hand_lowres.obj"), "LOOP"),         # open: boundary edges
+    (lambda: read_obj("grid_holes.obj"), "CATMULL_CLARK"),
+    (lambda: read_obj("nonmanifold_edge.obj"), "CATMULL_CLARK"),
+    (lambda: read_obj("nonoriented_edge.obj"), "CATMULL_CLARK"),
+    (lambda: triangulated(*read_obj("nonmanifold_edge.obj")), "LOOP"),
+    (fin, "CATMULL_CLARK"), (lambda: triangulated(*fin()), "LOOP"),
+    (lambda: triangulated(*bowtie()), "LOOP"), (repeated_corner, "CATMULL_CLARK")])
+def test_a_refined_level_knows_its_boundary_edges_without_walking_its_corners(mesh, scheme):
+    # a split level's twin-less edges come from its parent's (each half of a parent edge
+    # without a twin, never an inner edge); they are those its edge corners give
+    p, cv, fo = mesh()
+    plan = Plan(p.shape[0], cv, fo, Settings(scheme=scheme, levels=2, use_limit_surface=False))
+    finest = plan.levels[-1].topology
+    cheap = finest.boundary_edge
+    assert "edge_corners" not in vars(finest)  # not walked for it (no level refines it)
+    for level in plan.levels:
+        topo = level.topology
+        assert np.array_equal(topo.boundary_edge, topo.edge_corners[:, 1] < 0)
+    assert cheap.any()
