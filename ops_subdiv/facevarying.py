@@ -292,9 +292,8 @@ def limit_level(topo, ids, values):
                                               for col in columns]
 
     tasks = [ring_sums, lambda: np.bincount(ids, minlength=n_ids)]
-    together = threads.threads_for(ids.size * width, stencils.MIN_ENTRIES_PER_THREAD) > 1
-    (rough, sums), count = (threads.run(lambda task: task(), tasks) if together
-                            else [task() for task in tasks])
+    (rough, sums), count = threads.run_sized(lambda task: task(), tasks, ids.size * width,
+                                             stencils.MIN_ENTRIES_PER_THREAD)
     if pair:
         sums = [sums[0].real, sums[0].imag]
     # the weights per corner count (valence), from tables over the counts present

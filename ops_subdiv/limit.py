@@ -59,6 +59,12 @@ from .topology import INDEX, Topology
 LIMIT_SCHEMES = ("LOOP", "CATMULL_CLARK")
 
 
+def finest_face_size(scheme):
+    """int: the size of every face a level of ``scheme`` refines to (3 for the
+    schemes of triangles, 4 for Catmull-Clark's quads)."""
+    return 3 if SCHEMES[scheme].needs_triangles else 4
+
+
 def finest_sharpness(levels):
     """Edge and vertex sharpness left at the finest level (None without creases).
 
@@ -174,7 +180,7 @@ class LimitStencils:
         """
         topo = self.topo
         cv = topo.corner_verts
-        size = 4 if self.scheme == "CATMULL_CLARK" else 3
+        size = finest_face_size(self.scheme)
         if uniform_face_size(topo) == size:
             faces = cv.reshape(-1, size)
             after = np.empty_like(faces)
@@ -780,7 +786,7 @@ class LimitMask:
         self._corner_verts = topo.corner_verts
         self.n_rows = self.n_cols = topo.n_verts
         self._table = None
-        size = 4 if limit.scheme == "CATMULL_CLARK" else 3
+        size = finest_face_size(limit.scheme)
         from_ring = topo.n_faces > 0 and uniform_face_size(topo) == size
         self._ring = None
         if from_ring:
@@ -854,12 +860,8 @@ class LimitMask:
             np.multiply(sums, ring_w, out=out[k])
             out[k] += vert_w * columns[k]
 
-        work = cv.size * len(columns)
-        if len(columns) > 1 and threads.threads_for(work, stencils.MIN_ENTRIES_PER_THREAD) > 1:
-            threads.run(column, range(len(columns)))
-        else:
-            for k in range(len(columns)):
-                column(k)
+        threads.run_sized(column, range(len(columns)), cv.size * len(columns),
+                          stencils.MIN_ENTRIES_PER_THREAD)
         if self._rest.nnz:
             rest = self._rest.apply(values)
             out += rest if values.ndim == 1 else rest.T
@@ -946,12 +948,7 @@ class TangentMasks:
                     share += np.multiply(at_face, w[2 * k + 1], out=term)
                 out[k][:, a] = np.bincount(self.rows, weights=share, minlength=self.n_rows)
 
-        work = self.rows.size * 3
-        if threads.threads_for(work, stencils.MIN_ENTRIES_PER_THREAD) > 1:
-            threads.run(axis, range(3))
-        else:
-            for a in range(3):
-                axis(a)
+        threads.run_sized(axis, range(3), self.rows.size * 3, stencils.MIN_ENTRIES_PER_THREAD)
         for k, table in enumerate((self.first, self.second)):
             if table.nnz:
                 out[k] += table.apply(p)
@@ -1149,6 +1146,7 @@ def crease_tangent_weights(cc, place, size):
     return edge, np.zeros_like(edge), trail, vertex
 
 
-__all__ = ["LIMIT_SCHEMES", "LimitStencils", "LimitMask", "TangentMasks", "finest_sharpness",
-           "limit_rules", "limit_position_table", "smooth_limit_weights", "with_refined_rows",
-           "corner_ranks", "smooth_tangent_weights", "crease_tangent_weights"]
+__all__ = ["LIMIT_SCHEMES", "LimitStencils", "LimitMask", "TangentMasks", "finest_face_size",
+           "finest_sharpness", "limit_rules", "limit_position_table", "smooth_limit_weights",
+           "with_refined_rows", "corner_ranks", "smooth_tangent_weights",
+           "crease_tangent_weights"]

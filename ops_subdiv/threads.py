@@ -97,9 +97,7 @@ def threads_for(work, grain):
     int
         1 to :func:`max_threads`; 1 inside a pool thread.
     """
-    if in_pool_thread():
-        return 1
-    return max(1, min(max_threads(), int(work) // max(1, int(grain))))
+    return 1 if in_pool_thread() else blocks_for(work, grain)
 
 
 def blocks_for(work, grain):
@@ -182,6 +180,28 @@ def run(fn, items):
     return results
 
 
+def run_sized(fn, items, work, grain):
+    """:func:`run` when ``work`` pays for more than one thread (:func:`threads_for`),
+    else ``[fn(item) for item in items]`` here, in order.
+
+    Parameters
+    ----------
+    fn : callable
+    items : sequence
+    work, grain : int
+        As for :func:`threads_for`, e.g. the entries the calls go through and
+        :data:`.stencils.MIN_ENTRIES_PER_THREAD`.
+
+    Returns
+    -------
+    list
+        The results, in the order of ``items``.
+    """
+    if threads_for(work, grain) <= 1:
+        return [fn(item) for item in items]
+    return run(fn, items)
+
+
 def run_blocks(fn, bounds):
     """``fn(start, stop)`` for every block ``bounds[i]:bounds[i + 1]``, side by side.
 
@@ -212,5 +232,5 @@ def even_bounds(n, parts):
     return [n * i // parts for i in range(parts + 1)]
 
 
-__all__ = ["max_threads", "set_max_threads", "cpu_count", "pool", "run", "run_blocks",
+__all__ = ["max_threads", "set_max_threads", "cpu_count", "pool", "run", "run_sized", "run_blocks",
            "threads_for", "blocks_for", "even_bounds", "in_pool_thread"]

@@ -10,6 +10,8 @@ blocks of a few hundred entries; one test keeps the real threshold on a
 larger mesh.  No test times anything.
 """
 
+import threading
+
 import numpy as np
 import objfile
 import pytest
@@ -320,6 +322,13 @@ def test_work_started_inside_a_pool_thread_stays_in_it():
 def test_one_thread_never_uses_the_pool():
     threads.set_max_threads(1)
     assert threads.run(lambda _: threads.in_pool_thread(), range(3)) == [False] * 3
+
+
+def test_run_sized_keeps_work_below_the_grain_in_the_calling_thread():
+    threads.set_max_threads(4)
+    main = threading.get_ident()
+    assert threads.run_sized(lambda _: threading.get_ident(), range(4), 99, 100) == [main] * 4
+    assert threads.run_sized(lambda k: k * k, range(4), 10_000, 100) == [0, 1, 4, 9]
 
 
 def test_run_blocks_covers_every_block():
