@@ -27,10 +27,11 @@ on arbitrary topological meshes*, Computer-Aided Design 10(6), 1978.
 import numpy as np
 
 from .clock import NO_CLOCK
-from .creases import VertexMix
+from . import threads
+from .creases import CREASE, SMOOTH, VertexMix
 from .errors import SubdivisionError
 from .refinement import face_corner_pairs, quad_split, uniform_face_size
-from .stencils import StencilBuilder, kept
+from .stencils import MIN_ENTRIES_PER_THREAD, StencilBuilder, kept
 
 BOUNDARY_SMOOTH = ("ALL", "PRESERVE_CORNERS")
 
@@ -85,57 +86,203 @@ def refine(topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=No
     with clock("topology"):
         level = quad_split(topo)
     with clock("stencils"):
-        v, e, f = topo.n_verts, topo.n_edges, topo.n_faces
-        cv, ce = topo.corner_verts, topo.corner_edge
-        b = StencilBuilder(v + e + f, v)
-        inv_m = 1.0 / topo.face_sizes[topo.corner_face]  # per corner: 1 / size of its face
         pinned = (topo.boundary_vert & (topo.vert_face_count == 1)
                   if boundary_smooth == "PRESERVE_CORNERS" else None)
         mix = VertexMix(topo, edge_sharpness, vertex_sharpness, pinned)
-
-        # face points: the centroid
-        b.add(v + e + topo.corner_face, cv, inv_m)
-
-        # edge points.  Smooth interior: 1/4 of each end plus 1/4 of each face point;
-        # the ends' share of the face points is folded into their weight, so every
-        # coarse vertex appears once: ends 1/4 + 1/(4 m0) + 1/(4 m1), the other
-        # corners of face i 1/(4 m_i).  Boundary: the midpoint.  Creases: blended.
-        inner = ~topo.boundary_edge
-        w = mix.edge_weight
-        rows = v + np.arange(e)
-        ec = topo.edge_corners
-        inv_m0 = inv_m[ec[:, 0]]
-        inv_m1 = np.where(inner, inv_m[np.maximum(ec[:, 1], 0)], 0.0)
-        ends = (1.0 - w) * 0.25 * (1.0 + inv_m0 + inv_m1) + w * 0.5
-        b.add(rows, topo.edges[:, 0], ends)
-        b.add(rows, topo.edges[:, 1], ends)
-        pc, pd, pm = face_corner_pairs(topo, first=2)
-        edge = ce[pc]
-        edge, pd, pm = kept(inner[edge] & (w[edge] < 1.0), edge, pd, pm)
-        if mix.creased:
-            b.add(v + edge, cv[pd], (1.0 - w[edge]) * 0.25 / pm)
-        else:  # w = 0 inside; one scalar weight when every face has the same size
-            b.add(v + edge, cv[pd], 0.25 / (uniform_face_size(topo) or pm))
-
-        # vertices: smooth, crease and corner masks in the proportions of `mix`
-        # smooth part, for interior vertices of valence n: (n - 2)/n of itself,
-        # 1/n^2 of each neighbour and of each face point, folded as for edges
-        n = topo.valence.astype(np.float64)
-        cs = mix.smooth
-        iv = np.flatnonzero(cs > 0)
-        face_share = np.bincount(cv, weights=inv_m, minlength=v)
-        b.add(iv, iv, cs[iv] * ((n[iv] - 2.0) / n[iv] + face_share[iv] / n[iv] ** 2))
-        along = 1.0 + inv_m0 + inv_m1
-        for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
-            src, dst, share = kept(cs[src] > 0, src, dst, along)
-            b.add(src, dst, cs[src] * share / n[src] ** 2)
-        pc, pd, pm = face_corner_pairs(topo, first=2, skip_end=1)
-        owner = cv[pc]
-        owner, pd, pm = kept(cs[owner] > 0, owner, pd, pm)
-        b.add(owner, cv[pd], cs[owner] / (n[owner] ** 2 * pm))
-
-        mix.add_crease_and_corner_masks(b, topo)
-
-        level.stencil = b.build(blocks=True)  # applied: laid out for threads now
+        if not mix.creased and uniform_face_size(topo) == 4:
+            level.stencil = QuadMask(topo, mix)  # no table: the masks applied as they are
+        else:
+            level.stencil = level_table(topo, mix)
         mix.pass_down(level, topo)
     return level
+
+
+def level_table(topo, mix):
+    """The Catmull-Clark map of one level as a table (the masks of the module's docstring).
+
+    Parameters
+    ----------
+    topo : Topology
+        The coarse level (``V`` vertices, ``E`` edges, ``F`` faces).
+    mix : VertexMix
+        Its vertices' rules and edges' crease weights.
+
+    Returns
+    -------
+    StencilTable
+        ``(V + E + F, V)``: updated old vertices, then edge points in edge
+        order, then face points; laid out in row blocks for threads.
+    """
+    v, e, f = topo.n_verts, topo.n_edges, topo.n_faces
+    cv, ce = topo.corner_verts, topo.corner_edge
+    b = StencilBuilder(v + e + f, v)
+    inv_m = 1.0 / topo.face_sizes[topo.corner_face]  # per corner: 1 / size of its face
+
+    # face points: the centroid
+    b.add(v + e + topo.corner_face, cv, inv_m)
+
+    # edge points.  Smooth interior: 1/4 of each end plus 1/4 of each face point;
+    # the ends' share of the face points is folded into their weight, so every
+    # coarse vertex appears once: ends 1/4 + 1/(4 m0) + 1/(4 m1), the other
+    # corners of face i 1/(4 m_i).  Boundary: the midpoint.  Creases: blended.
+    inner = ~topo.boundary_edge
+    w = mix.edge_weight
+    rows = v + np.arange(e)
+    ec = topo.edge_corners
+    inv_m0 = inv_m[ec[:, 0]]
+    inv_m1 = np.where(inner, inv_m[np.maximum(ec[:, 1], 0)], 0.0)
+    ends = (1.0 - w) * 0.25 * (1.0 + inv_m0 + inv_m1) + w * 0.5
+    b.add(rows, topo.edges[:, 0], ends)
+    b.add(rows, topo.edges[:, 1], ends)
+    pc, pd, pm = face_corner_pairs(topo, first=2)
+    edge = ce[pc]
+    edge, pd, pm = kept(inner[edge] & (w[edge] < 1.0), edge, pd, pm)
+    if mix.creased:
+        b.add(v + edge, cv[pd], (1.0 - w[edge]) * 0.25 / pm)
+    else:  # w = 0 inside; one scalar weight when every face has the same size
+        b.add(v + edge, cv[pd], 0.25 / (uniform_face_size(topo) or pm))
+
+    # vertices: smooth, crease and corner masks in the proportions of `mix`
+    # smooth part, for interior vertices of valence n: (n - 2)/n of itself,
+    # 1/n^2 of each neighbour and of each face point, folded as for edges
+    n = topo.valence.astype(np.float64)
+    cs = mix.smooth
+    iv = np.flatnonzero(cs > 0)
+    face_share = np.bincount(cv, weights=inv_m, minlength=v)
+    b.add(iv, iv, cs[iv] * ((n[iv] - 2.0) / n[iv] + face_share[iv] / n[iv] ** 2))
+    along = 1.0 + inv_m0 + inv_m1
+    for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
+        src, dst, share = kept(cs[src] > 0, src, dst, along)
+        b.add(src, dst, cs[src] * share / n[src] ** 2)
+    pc, pd, pm = face_corner_pairs(topo, first=2, skip_end=1)
+    owner = cv[pc]
+    owner, pd, pm = kept(cs[owner] > 0, owner, pd, pm)
+    b.add(owner, cv[pd], cs[owner] / (n[owner] ** 2 * pm))
+
+    mix.add_crease_and_corner_masks(b, topo)
+    return b.build(blocks=True)  # applied: laid out for threads now
+
+
+class QuadMask:
+    """The Catmull-Clark map of an all-quad level without creases, applied without a table.
+
+    Every level after the first is all quads, and without creases every vertex
+    takes one mask whole: smooth (interior), the boundary curve's (two
+    boundary edges, paper Fig. 3) or a corner (it stays).  :meth:`apply` forms
+    the masks from the connectivity, per column: every face point is the mean
+    of its four corners, every edge point 1/4 of its ends and of its two face
+    points (the midpoint on a boundary), every smooth vertex ``(n - 2) / n``
+    of itself and ``1 / n**2`` of its edge neighbours and face points.  That
+    is the table's map (:func:`level_table`) with the face points summed once
+    instead of folded into every row, so no table of about 6 entries per
+    refined vertex is built or kept: at 500k faces out, 3.1M entries, 75 MB,
+    and 0.13-0.17 s to build, against the level's own connectivity.  The
+    values agree with the table's to rounding (the sums are formed in another
+    order) and are the same whatever the thread count.
+
+    The whole table (:attr:`table`) is built on first use, for the callers
+    that read entries (the spherical average, the deforming result's
+    gathers).  Same interface as :class:`.stencils.StencilTable` (``apply``,
+    ``rows``, ``cols``, ``weights``, ``nnz``, ``blocks``, ``entry_counts``,
+    ``row``).
+
+    Parameters
+    ----------
+    topo : Topology
+        All quads.
+    mix : VertexMix
+        Without creases (``mix.creased`` False).
+    """
+
+    def __init__(self, topo, mix):
+        v, e = topo.n_verts, topo.n_edges
+        self.n_rows, self.n_cols = v + e + topo.n_faces, v
+        self._parts, self._table = (topo, mix), None
+        self._corner_verts, self._edges = topo.corner_verts, topo.edges
+        faces = topo.edge_corners >> 2  # a quad's corners are 4 f .. 4 f + 3
+        self._edge_faces = (np.ascontiguousarray(faces[:, 0]),
+                            np.where(faces[:, 1] >= 0, faces[:, 1], faces[:, 0]))
+        self._boundary_edges = np.flatnonzero(topo.boundary_edge)
+        rule = mix.rule
+        n = topo.valence.astype(np.float64)
+        smooth = rule == SMOOTH
+        n[~smooth] = 1.0  # loose, boundary and pinned vertices: no smooth mask
+        # weight of the vertex itself and of every edge neighbour and face point
+        self._self_weight = np.where(smooth, (n - 2.0) / n, np.where(rule == CREASE, 0.75, 1.0))
+        self._ring_weight = np.where(smooth, 1.0 / (n * n), 0.0)
+        self._crease = np.flatnonzero(rule == CREASE)  # 1/8 of each boundary neighbour
+
+    @property
+    def table(self):
+        """StencilTable: the whole map as a table (built on first use, kept)."""
+        if self._table is None:
+            self._table = level_table(*self._parts)
+        return self._table
+
+    rows = property(lambda self: self.table.rows)
+    cols = property(lambda self: self.table.cols)
+    weights = property(lambda self: self.table.weights)
+    nnz = property(lambda self: self.table.nnz)
+    blocks = property(lambda self: self.table.blocks)
+
+    def entry_counts(self):
+        """(n_rows,) int: the table's entries per row (:meth:`StencilTable.entry_counts`)."""
+        return self.table.entry_counts()
+
+    def row(self, r):
+        """One row as ``{column: weight}`` (:meth:`StencilTable.row`)."""
+        return self.table.row(r)
+
+    def apply(self, values):
+        """The refined values of per-vertex values (:meth:`StencilTable.apply`).
+
+        Parameters
+        ----------
+        values : (V,) or (V, k) float
+
+        Returns
+        -------
+        (V + E + F,) or (V + E + F, k) float64
+            Column-major when 2-D, as :meth:`StencilTable.apply`.
+        """
+        values = np.asarray(values, dtype=np.float64)
+        if values.shape[0] != self.n_cols:
+            raise ValueError(f"expected {self.n_cols} values, got {values.shape[0]}")
+        columns = [values] if values.ndim == 1 else [
+            np.ascontiguousarray(values[:, k]) for k in range(values.shape[1])]
+        out = np.empty((len(columns), self.n_rows))
+        cv = self._corner_verts
+        threads.run_sized(lambda k: self._column(columns[k], out[k]), range(len(columns)),
+                          cv.size * 3 * len(columns), MIN_ENTRIES_PER_THREAD)
+        return out[0] if values.ndim == 1 else out.T
+
+    def _column(self, x, out):
+        """One column of :meth:`apply` into ``out``."""
+        v, cv, edges = self.n_cols, self._corner_verts, self._edges
+        e = edges.shape[0]
+        f0, f1 = self._edge_faces
+        face_points = out[v + e:]
+        np.add.reduce(x[cv].reshape(-1, 4), axis=1, out=face_points)
+        face_points *= 0.25
+        a, b = x[edges[:, 0]], x[edges[:, 1]]
+        edge_points = out[v:v + e]
+        np.add(a, b, out=edge_points)
+        # the vertices: their edge neighbours and face points, weighed
+        ring = np.bincount(edges[:, 0], weights=b, minlength=v)
+        ring += np.bincount(edges[:, 1], weights=a, minlength=v)
+        ring += np.bincount(cv, weights=np.repeat(face_points, 4), minlength=v)
+        vertex_points = out[:v]
+        np.multiply(ring, self._ring_weight, out=vertex_points)
+        vertex_points += self._self_weight * x
+        if self._crease.size:  # the boundary curve: 3/4 of itself, 1/8 of each neighbour
+            be = edges[self._boundary_edges]
+            along = (np.bincount(be[:, 0], weights=x[be[:, 1]], minlength=v)
+                     + np.bincount(be[:, 1], weights=x[be[:, 0]], minlength=v))
+            vertex_points[self._crease] += 0.125 * along[self._crease]
+        # the edge points last: their ends' sum is in place, their face points are done
+        boundary = self._boundary_edges
+        mid = 0.5 * edge_points[boundary]
+        edge_points += face_points[f0]
+        edge_points += face_points[f1]
+        edge_points *= 0.25
+        edge_points[boundary] = mid

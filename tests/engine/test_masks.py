@@ -8,9 +8,10 @@ except one at 1 (subdivision is a linear map of the positions).
 import numpy as np
 import pytest
 
-from meshes import (icosahedron, octahedron, quad_grid, read_obj, tetrahedron, triangle_grid,
-                    vertex_mask)
+from meshes import (cube, icosahedron, octahedron, quad_grid, read_obj, tetrahedron,
+                    triangle_grid, vertex_mask)
 from ops_subdiv import subdivide
+from ops_subdiv.catmull_clark import QuadMask
 
 
 def mask(mesh, scheme, row, **kw):
@@ -188,3 +189,31 @@ def test_catmull_clark_corner_is_smoothed_or_kept_by_boundary_smooth():
     kept = mask(mesh, "CATMULL_CLARK", 0, boundary_smooth="PRESERVE_CORNERS")
     assert smooth[[0, 1, 3]] == pytest.approx([3 / 4, 1 / 8, 1 / 8])
     assert kept[0] == 1 and np.count_nonzero(kept) == 1
+
+
+def quad_levels(mesh, **settings):
+    """Every level of a Catmull-Clark plan that is applied without a table."""
+    levels = subdivide(*mesh, scheme="CATMULL_CLARK", levels=3, **settings).plan.levels
+    return [level.stencil for level in levels if isinstance(level.stencil, QuadMask)]
+
+
+@pytest.mark.parametrize("name, mesh, settings", [
+    ("closed cube", lambda: cube(), {}),
+    ("grid, corners smoothed", lambda: quad_grid(3, 2), {"boundary_smooth": "ALL"}),
+    ("grid, corners kept", lambda: quad_grid(3, 2), {"boundary_smooth": "PRESERVE_CORNERS"}),
+    ("open real mesh", lambda: read_obj("hand_lowres.obj"), {}),
+])
+def test_catmull_clark_quad_mask_applies_the_tables_map(name, mesh, settings):
+    masks = quad_levels(mesh(), **settings)
+    assert masks  # every level of quads without creases is applied without a table
+    for quad_mask in masks:
+        x = np.random.default_rng(1).normal(size=(quad_mask.n_cols, 3))
+        table = quad_mask.table  # built from the masks by catmull_clark.level_table
+        assert quad_mask.apply(x) == pytest.approx(table.apply(x), abs=1e-13)
+        assert quad_mask.apply(x[:, 0]) == pytest.approx(table.apply(x[:, 0]), abs=1e-13)
+
+
+def test_catmull_clark_levels_with_creases_keep_their_tables():
+    p, cv, fo = quad_grid(3, 3)
+    creases = (np.array([[5, 6]]), np.array([5.0]), None)
+    assert quad_levels((p, cv, fo), creases=creases) == []

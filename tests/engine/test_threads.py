@@ -19,6 +19,7 @@ import pytest
 from meshes import DATA, bowtie, flower, read_obj, triangulated
 from ops_subdiv import Plan, Settings, StencilTable, subdivide
 from ops_subdiv import stencils, threads
+from ops_subdiv.catmull_clark import QuadMask
 
 COUNTS = (2, 3, 7)
 
@@ -70,8 +71,10 @@ def run_case(scheme, n_threads, **settings):
 
 
 def tables_of(result):
-    """The stencil tables a run applied (the limit mask is applied without one)."""
-    return [level.stencil for level in result.plan.levels]
+    """The stencil tables a run applied (the limit mask, and Catmull-Clark's levels of
+    quads without creases, are applied without one)."""
+    return [level.stencil for level in result.plan.levels
+            if isinstance(level.stencil, StencilTable)]
 
 
 @pytest.mark.parametrize("n", COUNTS)
@@ -156,8 +159,13 @@ def test_creased_nonmanifold_mesh_is_bit_identical_to_one_thread(small_blocks, n
 
 @pytest.mark.parametrize("scheme", sorted(CASES))
 def test_large_tables_are_laid_out_in_one_block_per_thread(small_blocks, scheme):
-    result = run_case(scheme, 3)
-    assert all(len(t.blocks[0]) == 4 for t in tables_of(result) if t.nnz > 3 * 64)
+    creases = None
+    if scheme == "CATMULL_CLARK":  # its levels of quads have tables only with creases
+        p, cv, fo = CASES[scheme][0]()
+        pairs = np.stack([cv[fo[:-1]], cv[fo[:-1] + 1]], axis=1)[::5]
+        creases = (pairs, np.full(len(pairs), 2.5), None)
+    large = [t for t in tables_of(run_case(scheme, 3, creases=creases)) if t.nnz > 3 * 64]
+    assert large and all(len(t.blocks[0]) == 4 for t in large)
 
 
 def test_the_limit_mask_is_applied_without_building_its_table(small_blocks):
@@ -165,6 +173,20 @@ def test_the_limit_mask_is_applied_without_building_its_table(small_blocks):
     result = with_threads(2, lambda: subdivide(p, cv, fo, levels=2))
     assert result.has_limit_normals
     assert result.plan.limit_stencils().position._table is None
+
+
+def test_catmull_clark_quad_levels_are_applied_without_building_their_tables(small_blocks):
+    result = with_threads(2, lambda: run_case("CATMULL_CLARK", 2))
+    quads = [level.stencil for level in result.plan.levels[1:]]  # level 1 is made of quads
+    assert quads and all(isinstance(t, QuadMask) and t._table is None for t in quads)
+
+
+@pytest.mark.parametrize("n", COUNTS)
+def test_catmull_clark_quad_mask_of_several_columns_is_bit_identical_to_one_thread(small_blocks, n):
+    mask = with_threads(1, lambda: run_case("CATMULL_CLARK", 1)).plan.levels[-1].stencil
+    x = np.random.default_rng(3).normal(size=(mask.n_cols, 4))
+    assert np.array_equal(with_threads(n, lambda: mask.apply(x)),
+                          with_threads(1, lambda: mask.apply(x)))
 
 
 @pytest.mark.parametrize("n", COUNTS)
@@ -186,8 +208,8 @@ def test_tables_below_the_threshold_give_the_same_bits():
 
 
 def test_real_threshold_makes_blocks_for_a_large_table():
-    p, cv, fo, _ = spot_uv()
-    result = with_threads(2, lambda: subdivide(p, cv, fo, levels=3))
+    p, cv, fo = spot_triangles()  # Loop: Catmull-Clark's levels of quads have no table
+    result = with_threads(2, lambda: subdivide(p, cv, fo, scheme="LOOP", levels=4))
     assert len(result.plan.levels[-1].stencil.blocks[0]) == 3
 
 
