@@ -465,6 +465,7 @@ def compute_job(job, settings, props, reports):
     dropped = mesh_io.dropped_data(mesh)
     if dropped:
         reports.append(('WARNING', messages.dropped_data_message(obj.name, dropped)))
+    release_scratch()  # the engine's work arrays: not needed for the UV maps and the rest
     job.output = mesh_io.build_output(mesh_input, result, props.store_blend_weights,
                                       props.uv_smooth)
     job.faces_in = mesh_input.n_faces

@@ -201,8 +201,9 @@ def one_run(addon, base, scheme, levels, timings):
                        Settings(scheme=scheme, levels=levels), timings=timings,
                        defer_surface=True)
     t2 = time.perf_counter()
+    release_scratch()  # as run.py does before building the output, and again before the writes
     output = mesh_io.build_output(mesh_input, result, False, "PRESERVE_BOUNDARIES")  # as the operator
-    release_scratch()  # as run.apply does before the writes
+    release_scratch()
     t3 = time.perf_counter()
     finished = []
     mesh_io.write_mesh(obj.data, output, obj, lambda mesh: finished.append(

@@ -850,13 +850,14 @@ class LimitMask:
         out = np.empty((len(columns), self.n_rows))
 
         def column(k):
-            # Catmull-Clark: 4 x the next corner + the opposite corner; Loop: the next
+            # Catmull-Clark: 4 x the next corners + the opposite corners; Loop: the next.
+            # One work array a thread, the two sums one after the other
             ring = np.take(columns[k], after, out=stencils.scratch(cv.size), mode="clip")
-            if opposite is not None:
-                ring *= 4.0
-                ring += np.take(columns[k], opposite, out=stencils.scratch(cv.size, slot=1),
-                                mode="clip")
             sums = np.bincount(cv, weights=ring, minlength=self.n_rows)
+            if opposite is not None:
+                sums *= 4.0
+                np.take(columns[k], opposite, out=ring, mode="clip")
+                sums += np.bincount(cv, weights=ring, minlength=self.n_rows)
             np.multiply(sums, ring_w, out=out[k])
             out[k] += vert_w * columns[k]
 
