@@ -31,7 +31,7 @@ from . import threads
 from .creases import CREASE, SMOOTH, VertexMix
 from .errors import SubdivisionError
 from .refinement import face_corner_pairs, quad_split, uniform_face_size
-from .stencils import MIN_ENTRIES_PER_THREAD, StencilBuilder, kept
+from .stencils import MIN_ENTRIES_PER_THREAD, StencilBuilder, kept, scratch
 
 BOUNDARY_SMOOTH = ("ALL", "PRESERVE_CORNERS")
 
@@ -262,7 +262,8 @@ class QuadMask:
         e = edges.shape[0]
         f0, f1 = self._edge_faces
         face_points = out[v + e:]
-        np.add.reduce(x[cv].reshape(-1, 4), axis=1, out=face_points)
+        corners = np.take(x, cv, out=scratch(cv.size), mode="clip").reshape(-1, 4)
+        np.add.reduce(corners, axis=1, out=face_points)
         face_points *= 0.25
         a, b = x[edges[:, 0]], x[edges[:, 1]]
         edge_points = out[v:v + e]
@@ -270,7 +271,9 @@ class QuadMask:
         # the vertices: their edge neighbours and face points, weighed
         ring = np.bincount(edges[:, 0], weights=b, minlength=v)
         ring += np.bincount(edges[:, 1], weights=a, minlength=v)
-        ring += np.bincount(cv, weights=np.repeat(face_points, 4), minlength=v)
+        faces = cv.reshape(-1, 4)
+        for i in range(4):  # every face's point to its four vertices, no repeated copy
+            ring += np.bincount(faces[:, i], weights=face_points, minlength=v)
         vertex_points = out[:v]
         np.multiply(ring, self._ring_weight, out=vertex_points)
         vertex_points += self._self_weight * x

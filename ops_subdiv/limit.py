@@ -763,12 +763,14 @@ class LimitMask:
     (:func:`smooth_limit_weights`), and on the finest level of
     Catmull-Clark (quads) or Loop (triangles) every corner's next corner is an
     edge neighbour of its vertex and, in a quad, the corner after it the
-    opposite one, each once.  So :meth:`apply` gathers, per corner, the value
-    of its next corner's vertex (Catmull-Clark: four times it plus the
-    opposite corner's; :attr:`LimitStencils.corner_ring`), sums per vertex
-    (``bincount``) and weighs: no table of 9 entries per vertex is built or
-    kept (at 500k faces that table is 4.5M entries, 100 MB, against the two
-    corner arrays' 32 MB, which the tangent masks share).  Creases, corners and the refined-on rows (few)
+    opposite one, each once.  So :meth:`apply` gathers the values of every
+    face's corners once, and for each corner position of the faces adds its
+    face's next corner (Catmull-Clark: four times it plus the opposite
+    corner) to the corner's vertex (``bincount``), then weighs per vertex: no
+    table of 9 entries per vertex is built or kept (at 500k faces that table
+    is 4.5M entries, 100 MB), and no per-corner ring array either (the
+    tangent masks make theirs, :attr:`LimitStencils.corner_ring`, when a
+    blend first needs them).  Creases, corners and the refined-on rows (few)
     are a small table on top.  The whole table (:attr:`table`) is built on
     first use, for the callers that read the entries (the spherical average,
     the deforming result's gathers) and where the faces are not all quads or
@@ -797,8 +799,8 @@ class LimitMask:
             # Catmull-Clark's edge weight is 4 face weights for every n: one weight per
             # vertex on (4 x next corner + opposite corner); Loop's on the next corner
             ring_w = face_w if size == 4 else edge_w
-            self._ring = (np.where(smooth, vert_w, 0.0), np.where(smooth, ring_w, 0.0),
-                          *limit.corner_ring)
+            self._ring = (np.where(smooth, vert_w, 0.0), np.where(smooth, ring_w, 0.0))
+            self._face_size = size
             self._rest = with_refined_rows(
                 limit_position_table(topo, limit.scheme, limit.rule, limit.sharp, smooth=False),
                 limit.refined_on, 0)
@@ -843,21 +845,27 @@ class LimitMask:
         values = np.asarray(values, dtype=np.float64)
         if values.shape[0] != self.n_cols:
             raise ValueError(f"expected {self.n_cols} values, got {values.shape[0]}")
-        vert_w, ring_w, after, opposite = self._ring
+        vert_w, ring_w = self._ring
         cv = self._corner_verts
         columns = [values] if values.ndim == 1 else [
             np.ascontiguousarray(values[:, k]) for k in range(values.shape[1])]
         out = np.empty((len(columns), self.n_rows))
 
+        size = self._face_size
+
         def column(k):
-            # Catmull-Clark: 4 x the next corners + the opposite corners; Loop: the next.
-            # One work array a thread, the two sums one after the other
-            ring = np.take(columns[k], after, out=stencils.scratch(cv.size), mode="clip")
+            # per face, every corner's ring value from its face's corners (Catmull-Clark:
+            # 4 x the next corner + the opposite corner; Loop: the next one), made by
+            # shifting the gathered corners inside their faces, then summed per vertex
+            at = np.take(columns[k], cv, out=stencils.scratch(cv.size), mode="clip")
+            ring = stencils.scratch(cv.size, slot=1)
+            ring[:-1] = at[1:]  # the next corner, but for the faces' last corners
+            ring[size - 1::size] = at[::size]
+            if size == 4:
+                ring *= 4.0
+                for i in range(4):
+                    ring[i::4] += at[(i + 2) % 4::4]
             sums = np.bincount(cv, weights=ring, minlength=self.n_rows)
-            if opposite is not None:
-                sums *= 4.0
-                np.take(columns[k], opposite, out=ring, mode="clip")
-                sums += np.bincount(cv, weights=ring, minlength=self.n_rows)
             np.multiply(sums, ring_w, out=out[k])
             out[k] += vert_w * columns[k]
 

@@ -175,6 +175,12 @@ def test_the_limit_mask_is_applied_without_building_its_table(small_blocks):
     assert result.plan.limit_stencils().position._table is None
 
 
+def test_the_limit_mask_makes_no_per_corner_ring_arrays():
+    p, cv, fo, _ = spot_uv()  # the tangent masks make them when a blend first needs them
+    limit = subdivide(p, cv, fo, levels=2).plan.limit_stencils()
+    assert "corner_ring" not in vars(limit)
+
+
 def test_catmull_clark_quad_levels_are_applied_without_building_their_tables(small_blocks):
     result = with_threads(2, lambda: run_case("CATMULL_CLARK", 2))
     quads = [level.stencil for level in result.plan.levels[1:]]  # level 1 is made of quads
