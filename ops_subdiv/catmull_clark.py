@@ -27,11 +27,10 @@ on arbitrary topological meshes*, Computer-Aided Design 10(6), 1978.
 import numpy as np
 
 from .clock import NO_CLOCK
-from . import threads
-from .creases import CREASE, SMOOTH, VertexMix
+from .creases import UncreasedVertices, VertexMix
 from .errors import SubdivisionError
 from .refinement import face_corner_pairs, quad_split, uniform_face_size
-from .stencils import MIN_ENTRIES_PER_THREAD, StencilBuilder, kept, scratch
+from .stencils import StencilBuilder, TablelessMap, kept, scratch
 
 BOUNDARY_SMOOTH = ("ALL", "PRESERVE_CORNERS")
 
@@ -163,28 +162,23 @@ def level_table(topo, mix):
     return b.build(blocks=True)  # applied: laid out for threads now
 
 
-class QuadMask:
+class QuadMask(TablelessMap):
     """The Catmull-Clark map of an all-quad level without creases, applied without a table.
 
     Every level after the first is all quads, and without creases every vertex
-    takes one mask whole: smooth (interior), the boundary curve's (two
-    boundary edges, paper Fig. 3) or a corner (it stays).  :meth:`apply` forms
-    the masks from the connectivity, per column: every face point is the mean
-    of its four corners, every edge point 1/4 of its ends and of its two face
-    points (the midpoint on a boundary), every smooth vertex ``(n - 2) / n``
-    of itself and ``1 / n**2`` of its edge neighbours and face points.  That
-    is the table's map (:func:`level_table`) with the face points summed once
-    instead of folded into every row, so no table of about 6 entries per
-    refined vertex is built or kept: at 500k faces out, 3.1M entries, 75 MB,
-    and 0.13-0.17 s to build, against the level's own connectivity.  The
-    values agree with the table's to rounding (the sums are formed in another
-    order) and are the same whatever the thread count.
-
-    The whole table (:attr:`table`) is built on first use, for the callers
-    that read entries (the spherical average, the deforming result's
-    gathers).  Same interface as :class:`.stencils.StencilTable` (``apply``,
-    ``rows``, ``cols``, ``weights``, ``nnz``, ``blocks``, ``entry_counts``,
-    ``row``).
+    takes one mask whole (:class:`.creases.UncreasedVertices`).
+    :meth:`apply` forms the masks from the connectivity, per column: every
+    face point is the mean of its four corners, every edge point 1/4 of its
+    ends and of its two face points (the midpoint on a boundary), every
+    smooth vertex ``(n - 2) / n`` of itself and ``1 / n**2`` of its edge
+    neighbours and face points.  That is the table's map (:func:`level_table`)
+    with the face points summed once instead of folded into every row, so no
+    table of about 6 entries per refined vertex is built or kept: at 500k
+    faces out, 3.1M entries, 75 MB, and 0.13-0.17 s to build.  The values
+    agree with the table's to rounding (the sums are formed in another order)
+    and are the same whatever the thread count.  The table is built on first
+    read of its entries (:class:`.stencils.TablelessMap`: the spherical
+    average, the deforming result's gathers).
 
     Parameters
     ----------
@@ -197,67 +191,20 @@ class QuadMask:
     def __init__(self, topo, mix):
         v, e = topo.n_verts, topo.n_edges
         self.n_rows, self.n_cols = v + e + topo.n_faces, v
-        self._parts, self._table = (topo, mix), None
+        self._work = 3 * topo.n_corners
+        self._parts = (topo, mix)
         self._corner_verts, self._edges = topo.corner_verts, topo.edges
         faces = topo.edge_corners >> 2  # a quad's corners are 4 f .. 4 f + 3
         self._edge_faces = (np.ascontiguousarray(faces[:, 0]),
                             np.where(faces[:, 1] >= 0, faces[:, 1], faces[:, 0]))
         self._boundary_edges = np.flatnonzero(topo.boundary_edge)
-        rule = mix.rule
-        n = topo.valence.astype(np.float64)
-        smooth = rule == SMOOTH
-        n[~smooth] = 1.0  # loose, boundary and pinned vertices: no smooth mask
-        # weight of the vertex itself and of every edge neighbour and face point
-        self._self_weight = np.where(smooth, (n - 2.0) / n, np.where(rule == CREASE, 0.75, 1.0))
-        self._ring_weight = np.where(smooth, 1.0 / (n * n), 0.0)
-        self._crease = np.flatnonzero(rule == CREASE)  # 1/8 of each boundary neighbour
+        self._vertices = UncreasedVertices(topo, mix, lambda n: (n - 2.0) / n,
+                                           lambda n: 1.0 / (n * n))
 
-    @property
-    def table(self):
-        """StencilTable: the whole map as a table (built on first use, kept)."""
-        if self._table is None:
-            self._table = level_table(*self._parts)
-        return self._table
-
-    rows = property(lambda self: self.table.rows)
-    cols = property(lambda self: self.table.cols)
-    weights = property(lambda self: self.table.weights)
-    nnz = property(lambda self: self.table.nnz)
-    blocks = property(lambda self: self.table.blocks)
-
-    def entry_counts(self):
-        """(n_rows,) int: the table's entries per row (:meth:`StencilTable.entry_counts`)."""
-        return self.table.entry_counts()
-
-    def row(self, r):
-        """One row as ``{column: weight}`` (:meth:`StencilTable.row`)."""
-        return self.table.row(r)
-
-    def apply(self, values):
-        """The refined values of per-vertex values (:meth:`StencilTable.apply`).
-
-        Parameters
-        ----------
-        values : (V,) or (V, k) float
-
-        Returns
-        -------
-        (V + E + F,) or (V + E + F, k) float64
-            Column-major when 2-D, as :meth:`StencilTable.apply`.
-        """
-        values = np.asarray(values, dtype=np.float64)
-        if values.shape[0] != self.n_cols:
-            raise ValueError(f"expected {self.n_cols} values, got {values.shape[0]}")
-        columns = [values] if values.ndim == 1 else [
-            np.ascontiguousarray(values[:, k]) for k in range(values.shape[1])]
-        out = np.empty((len(columns), self.n_rows))
-        cv = self._corner_verts
-        threads.run_sized(lambda k: self._column(columns[k], out[k]), range(len(columns)),
-                          cv.size * 3 * len(columns), MIN_ENTRIES_PER_THREAD)
-        return out[0] if values.ndim == 1 else out.T
+    def _whole_table(self):
+        return level_table(*self._parts)
 
     def _column(self, x, out):
-        """One column of :meth:`apply` into ``out``."""
         v, cv, edges = self.n_cols, self._corner_verts, self._edges
         e = edges.shape[0]
         f0, f1 = self._edge_faces
@@ -274,14 +221,7 @@ class QuadMask:
         faces = cv.reshape(-1, 4)
         for i in range(4):  # every face's point to its four vertices, no repeated copy
             ring += np.bincount(faces[:, i], weights=face_points, minlength=v)
-        vertex_points = out[:v]
-        np.multiply(ring, self._ring_weight, out=vertex_points)
-        vertex_points += self._self_weight * x
-        if self._crease.size:  # the boundary curve: 3/4 of itself, 1/8 of each neighbour
-            be = edges[self._boundary_edges]
-            along = (np.bincount(be[:, 0], weights=x[be[:, 1]], minlength=v)
-                     + np.bincount(be[:, 1], weights=x[be[:, 0]], minlength=v))
-            vertex_points[self._crease] += 0.125 * along[self._crease]
+        self._vertices.into(x, ring, out[:v])
         # the edge points last: their ends' sum is in place, their face points are done
         boundary = self._boundary_edges
         mid = 0.5 * edge_points[boundary]

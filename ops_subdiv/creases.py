@@ -243,3 +243,46 @@ class VertexMix:
             [np.repeat(np.maximum(es - 1.0, 0.0), 2), np.zeros(n_inner)])
         level.child_vertex_sharpness = np.concatenate(
             [np.maximum(vs - 1.0, 0.0), np.zeros(level.topology.n_verts - topo.n_verts)])
+
+
+class UncreasedVertices:
+    """The vertex points of a level without creases, applied without a table.
+
+    Without creases every vertex takes one mask whole (:class:`VertexMix`):
+    the scheme's smooth mask (``self_weight`` of itself, ``ring_weight`` of
+    each edge neighbour and, for Catmull-Clark, face point), the boundary
+    curve's (3/4 of itself, 1/8 of each neighbour along the boundary; paper
+    Fig. 3) or a corner's (it stays).
+
+    Parameters
+    ----------
+    topo : Topology
+    mix : VertexMix
+        Without creases (``mix.creased`` False).
+    self_weight, ring_weight : callable
+        The smooth mask's weights from the valences of the smooth vertices.
+    """
+
+    def __init__(self, topo, mix, self_weight, ring_weight):
+        smooth = mix.rule == SMOOTH
+        n = topo.valence[smooth]
+        self.self_weight = np.where(mix.rule == CREASE, 0.75, 1.0)
+        self.self_weight[smooth] = self_weight(n)
+        self.ring_weight = np.zeros(topo.n_verts)
+        self.ring_weight[smooth] = ring_weight(n)
+        self._crease = np.flatnonzero(mix.rule == CREASE)
+        self._boundary = topo.edges[topo.boundary_edge]
+
+    def into(self, x, ring, out):
+        """The vertex points of ``x`` (V,) into ``out`` (V,).
+
+        ``ring`` (V,) holds, per vertex, the sum of what its smooth mask weighs
+        with ``ring_weight``; it is overwritten.
+        """
+        np.multiply(ring, self.ring_weight, out=out)
+        out += self.self_weight * x
+        if self._crease.size:  # the boundary curve: 1/8 of each neighbour along it
+            b = self._boundary
+            along = (np.bincount(b[:, 0], weights=x[b[:, 1]], minlength=x.size)
+                     + np.bincount(b[:, 1], weights=x[b[:, 0]], minlength=x.size))
+            out[self._crease] += 0.125 * along[self._crease]

@@ -755,7 +755,7 @@ def with_refined_rows(table, refined_on, which):
                              table.n_rows, table.n_cols, None if which == 0 else 1)
 
 
-class LimitMask:
+class LimitMask(stencils.TablelessMap):
     """The limit positions' mask of a level (``(V, V)``), applied without a table.
 
     A smooth vertex's limit is ``w_v v + w_e (sum of edge neighbours) + w_f (sum
@@ -787,7 +787,7 @@ class LimitMask:
         self._parts = (topo, limit.scheme, limit.rule, limit.sharp, limit.refined_on)
         self._corner_verts = topo.corner_verts
         self.n_rows = self.n_cols = topo.n_verts
-        self._table = None
+        self._work = topo.n_corners
         size = finest_face_size(limit.scheme)
         from_ring = topo.n_faces > 0 and uniform_face_size(topo) == size
         self._ring = None
@@ -805,28 +805,9 @@ class LimitMask:
                 limit_position_table(topo, limit.scheme, limit.rule, limit.sharp, smooth=False),
                 limit.refined_on, 0)
 
-    @property
-    def table(self):
-        """StencilTable: the whole mask as a table (built on first use, kept)."""
-        if self._table is None:
-            topo, scheme, rule, sharp, refined_on = self._parts
-            self._table = with_refined_rows(limit_position_table(topo, scheme, rule, sharp),
-                                            refined_on, 0)
-        return self._table
-
-    rows = property(lambda self: self.table.rows)
-    cols = property(lambda self: self.table.cols)
-    weights = property(lambda self: self.table.weights)
-    nnz = property(lambda self: self.table.nnz)
-    blocks = property(lambda self: self.table.blocks)
-
-    def entry_counts(self):
-        """(n_rows,) int: the table's entries per row (:meth:`StencilTable.entry_counts`)."""
-        return self.table.entry_counts()
-
-    def row(self, r):
-        """One row as ``{column: weight}`` (:meth:`StencilTable.row`)."""
-        return self.table.row(r)
+    def _whole_table(self):
+        topo, scheme, rule, sharp, refined_on = self._parts
+        return with_refined_rows(limit_position_table(topo, scheme, rule, sharp), refined_on, 0)
 
     def apply(self, values):
         """The limit of per-vertex values (:meth:`StencilTable.apply`).
@@ -842,39 +823,45 @@ class LimitMask:
         """
         if self._ring is None:
             return self.table.apply(values)
-        values = np.asarray(values, dtype=np.float64)
-        if values.shape[0] != self.n_cols:
-            raise ValueError(f"expected {self.n_cols} values, got {values.shape[0]}")
+        out = super().apply(values)
+        if self._rest.nnz:
+            out += self._rest.apply(values)
+        return out
+
+    def _column(self, x, out):
+        # per face, every corner's ring value from its face's corners (Catmull-Clark: 4 x
+        # the next corner + the opposite corner; Loop: the next one), made in place of the
+        # gathered corners (one work array a thread), then summed per vertex
         vert_w, ring_w = self._ring
         cv = self._corner_verts
-        columns = [values] if values.ndim == 1 else [
-            np.ascontiguousarray(values[:, k]) for k in range(values.shape[1])]
-        out = np.empty((len(columns), self.n_rows))
+        ring = np.take(x, cv, out=stencils.scratch(cv.size), mode="clip")
+        _ring_in_faces(ring, self._face_size)
+        sums = np.bincount(cv, weights=ring, minlength=self.n_rows)
+        np.multiply(sums, ring_w, out=out)
+        out += vert_w * x
 
-        size = self._face_size
 
-        def column(k):
-            # per face, every corner's ring value from its face's corners (Catmull-Clark:
-            # 4 x the next corner + the opposite corner; Loop: the next one), made by
-            # shifting the gathered corners inside their faces, then summed per vertex
-            at = np.take(columns[k], cv, out=stencils.scratch(cv.size), mode="clip")
-            ring = stencils.scratch(cv.size, slot=1)
-            ring[:-1] = at[1:]  # the next corner, but for the faces' last corners
-            ring[size - 1::size] = at[::size]
-            if size == 4:
-                ring *= 4.0
-                for i in range(4):
-                    ring[i::4] += at[(i + 2) % 4::4]
-            sums = np.bincount(cv, weights=ring, minlength=self.n_rows)
-            np.multiply(sums, ring_w, out=out[k])
-            out[k] += vert_w * columns[k]
+def _ring_in_faces(at, size):
+    """Turn every face's gathered corner values into its corners' ring values, in place.
 
-        threads.run_sized(column, range(len(columns)), cv.size * len(columns),
-                          stencils.MIN_ENTRIES_PER_THREAD)
-        if self._rest.nnz:
-            rest = self._rest.apply(values)
-            out += rest if values.ndim == 1 else rest.T
-        return out[0] if values.ndim == 1 else out.T
+    ``at`` holds the values at the corners of faces of ``size`` corners, face
+    after face.  Afterwards corner ``i`` of a face holds, for quads (Catmull-
+    Clark), 4 x corner ``i + 1`` + corner ``i + 2``; for triangles (Loop),
+    corner ``i + 1`` (indices modulo the face size).  Two (one) copies of a
+    corner per face are the only temporaries.
+    """
+    corner = [at[i::size] for i in range(size)]  # views, one per corner of the faces
+    if size == 3:
+        first = corner[0].copy()
+        corner[0][:] = corner[1]
+        corner[1][:] = corner[2]
+        corner[2][:] = first
+        return
+    first, second = corner[0].copy(), corner[1].copy()
+    for i, (nxt, opposite) in enumerate(((corner[1], corner[2]), (corner[2], corner[3]),
+                                          (corner[3], first), (first, second))):
+        np.multiply(nxt, 4.0, out=corner[i])
+        corner[i] += opposite
 
 
 def _smooth_ring(topo, smooth, rank, scheme, corner_ring):

@@ -22,9 +22,9 @@ Master's thesis, University of Utah, 1987.
 import numpy as np
 
 from .clock import NO_CLOCK
-from .creases import VertexMix
+from .creases import UncreasedVertices, VertexMix
 from .refinement import triangle_split
-from .stencils import StencilBuilder, kept
+from .stencils import StencilBuilder, TablelessMap, kept
 
 
 def loop_beta(valence):
@@ -70,35 +70,113 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
     with clock("topology"):
         level = triangle_split(topo)
     with clock("stencils"):
-        v, e = topo.n_verts, topo.n_edges
-        b = StencilBuilder(v + e, v)
         mix = VertexMix(topo, edge_sharpness, vertex_sharpness)
-
-        # vertices: Loop's smooth mask where the rule is smooth (or a dart); the
-        # crease rule (the boundary curve rule along two creased edges) and corners
-        cs = mix.smooth
-        smooth = cs > 0
-        beta = np.zeros(v)
-        beta[smooth] = loop_beta(topo.valence[smooth])
-        iv = np.flatnonzero(smooth)
-        b.add(iv, iv, cs[iv] * (1.0 - topo.valence[iv] * beta[iv]))
-        for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
-            src, dst = kept(smooth[src], src, dst)
-            b.add(src, dst, cs[src] * beta[src])
-        mix.add_crease_and_corner_masks(b, topo)
-
-        # edge points: 3/8, 3/8, 1/8, 1/8 inside, the midpoint on boundaries and creases
-        rows = v + np.arange(e)
-        w = mix.edge_weight
-        opp = topo.edge_opposite_verts()
-        ends = (1.0 - w) * 0.375 + w * 0.5
-        b.add(rows, topo.edges[:, 0], ends)
-        b.add(rows, topo.edges[:, 1], ends)
-        rows, opp, w = kept(w < 1.0, rows, opp, w)
-        wing = (1.0 - w) * 0.125
-        b.add(rows, opp[:, 0], wing)
-        b.add(rows, opp[:, 1], wing)
-
-        level.stencil = b.build(blocks=True)  # applied: laid out for threads now
+        if not mix.creased and topo.n_faces:
+            level.stencil = TriangleMask(topo, mix)  # no table: the masks applied as they are
+        else:
+            level.stencil = level_table(topo, mix)
         mix.pass_down(level, topo)
     return level
+
+
+def level_table(topo, mix):
+    """The Loop map of one level as a table (the masks of the module's docstring).
+
+    Parameters
+    ----------
+    topo : Topology
+        The coarse level, triangles (``V`` vertices, ``E`` edges).
+    mix : VertexMix
+        Its vertices' rules and edges' crease weights.
+
+    Returns
+    -------
+    StencilTable
+        ``(V + E, V)``: updated old vertices, then edge points in edge order;
+        laid out in row blocks for threads.
+    """
+    v, e = topo.n_verts, topo.n_edges
+    b = StencilBuilder(v + e, v)
+
+    # vertices: Loop's smooth mask where the rule is smooth (or a dart); the
+    # crease rule (the boundary curve rule along two creased edges) and corners
+    cs = mix.smooth
+    smooth = cs > 0
+    beta = np.zeros(v)
+    beta[smooth] = loop_beta(topo.valence[smooth])
+    iv = np.flatnonzero(smooth)
+    b.add(iv, iv, cs[iv] * (1.0 - topo.valence[iv] * beta[iv]))
+    for src, dst in ((topo.edges[:, 0], topo.edges[:, 1]), (topo.edges[:, 1], topo.edges[:, 0])):
+        src, dst = kept(smooth[src], src, dst)
+        b.add(src, dst, cs[src] * beta[src])
+    mix.add_crease_and_corner_masks(b, topo)
+
+    # edge points: 3/8, 3/8, 1/8, 1/8 inside, the midpoint on boundaries and creases
+    rows = v + np.arange(e)
+    w = mix.edge_weight
+    opp = topo.edge_opposite_verts()
+    ends = (1.0 - w) * 0.375 + w * 0.5
+    b.add(rows, topo.edges[:, 0], ends)
+    b.add(rows, topo.edges[:, 1], ends)
+    rows, opp, w = kept(w < 1.0, rows, opp, w)
+    wing = (1.0 - w) * 0.125
+    b.add(rows, opp[:, 0], wing)
+    b.add(rows, opp[:, 1], wing)
+    return b.build(blocks=True)  # applied: laid out for threads now
+
+
+class TriangleMask(TablelessMap):
+    """The Loop map of a level without creases, applied without a table.
+
+    Without creases every vertex takes one mask whole
+    (:class:`.creases.UncreasedVertices`): :meth:`apply` forms every edge
+    point as 3/8 of its ends and 1/8 of the two vertices across it (the
+    midpoint on a boundary) and every smooth vertex as ``1 - K beta(K)`` of
+    itself and ``beta(K)`` of each neighbour, from the connectivity, per
+    column.  That is the table's map (:func:`level_table`) without its table
+    of about 4.5 entries per refined vertex (at 1.5M faces out, 3.6M entries,
+    86 MB).  The values agree with the table's to rounding and are the same
+    whatever the thread count; the table is built on first read of its
+    entries (:class:`.stencils.TablelessMap`).
+
+    Parameters
+    ----------
+    topo : Topology
+        Triangles.
+    mix : VertexMix
+        Without creases (``mix.creased`` False).
+    """
+
+    def __init__(self, topo, mix):
+        v, e = topo.n_verts, topo.n_edges
+        self.n_rows, self.n_cols = v + e, v
+        self._work = 4 * e
+        self._parts = (topo, mix)
+        self._edges = topo.edges
+        opp = topo.edge_opposite_verts()  # -1 across a boundary: the edge's midpoint
+        self._across = (np.ascontiguousarray(opp[:, 0]),
+                        np.where(opp[:, 1] >= 0, opp[:, 1], opp[:, 0]))
+        self._boundary_edges = np.flatnonzero(topo.boundary_edge)
+        self._vertices = UncreasedVertices(topo, mix, lambda n: 1.0 - n * loop_beta(n),
+                                           loop_beta)
+
+    def _whole_table(self):
+        return level_table(*self._parts)
+
+    def _column(self, x, out):
+        v, edges = self.n_cols, self._edges
+        a, b = x[edges[:, 0]], x[edges[:, 1]]
+        ring = np.bincount(edges[:, 0], weights=b, minlength=v)
+        ring += np.bincount(edges[:, 1], weights=a, minlength=v)
+        self._vertices.into(x, ring, out[:v])
+        edge_points = out[v:]
+        np.add(a, b, out=edge_points)
+        boundary = self._boundary_edges
+        mid = 0.5 * edge_points[boundary]
+        edge_points *= 0.375
+        o0, o1 = self._across
+        wings = x[o0]
+        wings += x[o1]
+        wings *= 0.125
+        edge_points += wings
+        edge_points[boundary] = mid

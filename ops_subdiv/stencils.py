@@ -230,6 +230,79 @@ def kept(mask, *arrays):
     return tuple(a[mask] for a in arrays)
 
 
+class TablelessMap:
+    """Base of the linear maps applied without a table (the masks formed from the mesh).
+
+    Such a map is a level's (or the limit's) subdivision matrix as a
+    :class:`StencilTable` is, and positions, normals and any other per-vertex
+    values go through it alike (Alexa & Boubekeur 2008, §3); only the
+    entries are not stored.
+
+    A subclass sets ``n_rows``, ``n_cols`` and ``_work`` (the entries one
+    column's apply goes through, for the thread count) and defines
+    :meth:`_column` (one column of the result) and :meth:`_whole_table` (the
+    same map as a :class:`StencilTable`).  :meth:`apply` works the columns
+    out side by side on the pool, each as in one thread, so the result is the
+    same whatever the thread count.  The whole table is built on first read
+    of its entries (``rows``, ``cols``, ``weights``, ``nnz``, ``blocks``,
+    :meth:`entry_counts`, :meth:`row`) and kept: the same interface as a
+    :class:`StencilTable`.
+    """
+
+    _table = None
+
+    @property
+    def table(self):
+        """StencilTable: the whole map as a table (built on first use, kept)."""
+        if self._table is None:
+            self._table = self._whole_table()
+        return self._table
+
+    rows = property(lambda self: self.table.rows)
+    cols = property(lambda self: self.table.cols)
+    weights = property(lambda self: self.table.weights)
+    nnz = property(lambda self: self.table.nnz)
+    blocks = property(lambda self: self.table.blocks)
+
+    def entry_counts(self):
+        """(n_rows,) int: the table's entries per row (:meth:`StencilTable.entry_counts`)."""
+        return self.table.entry_counts()
+
+    def row(self, r):
+        """One row as ``{column: weight}`` (:meth:`StencilTable.row`)."""
+        return self.table.row(r)
+
+    def apply(self, values):
+        """The map applied to per-column values (:meth:`StencilTable.apply`).
+
+        Parameters
+        ----------
+        values : (n_cols,) or (n_cols, k) float
+
+        Returns
+        -------
+        (n_rows,) or (n_rows, k) float64
+            Column-major when 2-D, as :meth:`StencilTable.apply`.
+        """
+        values = np.asarray(values, dtype=np.float64)
+        if values.shape[0] != self.n_cols:
+            raise ValueError(f"expected {self.n_cols} values, got {values.shape[0]}")
+        columns = [values] if values.ndim == 1 else [
+            np.ascontiguousarray(values[:, k]) for k in range(values.shape[1])]
+        out = np.empty((len(columns), self.n_rows))
+        threads.run_sized(lambda k: self._column(columns[k], out[k]), range(len(columns)),
+                          self._work * len(columns), MIN_ENTRIES_PER_THREAD)
+        return out[0] if values.ndim == 1 else out.T
+
+    def _column(self, x, out):
+        """Write the map of one column ``x`` (n_cols,) into ``out`` (n_rows,)."""
+        raise NotImplementedError
+
+    def _whole_table(self):
+        """StencilTable: the same map with its entries."""
+        raise NotImplementedError
+
+
 class StencilBuilder:
     """Collects (row, column, weight) entries group by group.
 

@@ -12,6 +12,8 @@ from meshes import (cube, icosahedron, octahedron, quad_grid, read_obj, tetrahed
                     triangle_grid, vertex_mask)
 from ops_subdiv import subdivide
 from ops_subdiv.catmull_clark import QuadMask
+from ops_subdiv.loop import TriangleMask
+from ops_subdiv.stencils import TablelessMap
 
 
 def mask(mesh, scheme, row, **kw):
@@ -191,29 +193,37 @@ def test_catmull_clark_corner_is_smoothed_or_kept_by_boundary_smooth():
     assert kept[0] == 1 and np.count_nonzero(kept) == 1
 
 
-def quad_levels(mesh, **settings):
-    """Every level of a Catmull-Clark plan that is applied without a table."""
-    levels = subdivide(*mesh, scheme="CATMULL_CLARK", levels=3, **settings).plan.levels
-    return [level.stencil for level in levels if isinstance(level.stencil, QuadMask)]
+def tableless_levels(mesh, scheme="CATMULL_CLARK", **settings):
+    """Every level of a plan that is applied without a table."""
+    levels = subdivide(*mesh, scheme=scheme, levels=3, **settings).plan.levels
+    return [level.stencil for level in levels if isinstance(level.stencil, TablelessMap)]
 
 
-@pytest.mark.parametrize("name, mesh, settings", [
-    ("closed cube", lambda: cube(), {}),
-    ("grid, corners smoothed", lambda: quad_grid(3, 2), {"boundary_smooth": "ALL"}),
-    ("grid, corners kept", lambda: quad_grid(3, 2), {"boundary_smooth": "PRESERVE_CORNERS"}),
-    ("open real mesh", lambda: read_obj("hand_lowres.obj"), {}),
+@pytest.mark.parametrize("name, scheme, mesh, settings", [
+    ("closed cube", "CATMULL_CLARK", lambda: cube(), {}),
+    ("grid, corners smoothed", "CATMULL_CLARK", lambda: quad_grid(3, 2),
+     {"boundary_smooth": "ALL"}),
+    ("grid, corners kept", "CATMULL_CLARK", lambda: quad_grid(3, 2),
+     {"boundary_smooth": "PRESERVE_CORNERS"}),
+    ("open real mesh", "CATMULL_CLARK", lambda: read_obj("hand_lowres.obj"), {}),
+    ("closed icosahedron", "LOOP", lambda: icosahedron(), {}),
+    ("triangle grid", "LOOP", lambda: triangle_grid(3, 2), {}),
+    ("open real triangles", "LOOP", lambda: read_obj("hand_lowres.obj"), {}),
 ])
-def test_catmull_clark_quad_mask_applies_the_tables_map(name, mesh, settings):
-    masks = quad_levels(mesh(), **settings)
-    assert masks  # every level of quads without creases is applied without a table
-    for quad_mask in masks:
-        x = np.random.default_rng(1).normal(size=(quad_mask.n_cols, 3))
-        table = quad_mask.table  # built from the masks by catmull_clark.level_table
-        assert quad_mask.apply(x) == pytest.approx(table.apply(x), abs=1e-13)
-        assert quad_mask.apply(x[:, 0]) == pytest.approx(table.apply(x[:, 0]), abs=1e-13)
+def test_tableless_levels_apply_their_tables_map(name, scheme, mesh, settings):
+    masks = tableless_levels(mesh(), scheme, **settings)
+    kind = QuadMask if scheme == "CATMULL_CLARK" else TriangleMask
+    # every level of quads (Catmull-Clark) or triangles (Loop) without creases
+    assert masks and all(isinstance(m, kind) for m in masks)
+    for mask_map in masks:
+        x = np.random.default_rng(1).normal(size=(mask_map.n_cols, 3))
+        table = mask_map.table  # built from the masks by the scheme's level_table
+        assert mask_map.apply(x) == pytest.approx(table.apply(x), abs=1e-13)
+        assert mask_map.apply(x[:, 0]) == pytest.approx(table.apply(x[:, 0]), abs=1e-13)
 
 
-def test_catmull_clark_levels_with_creases_keep_their_tables():
-    p, cv, fo = quad_grid(3, 3)
+@pytest.mark.parametrize("scheme, mesh", [("CATMULL_CLARK", quad_grid(3, 3)),
+                                          ("LOOP", triangle_grid(3, 3))])
+def test_levels_with_creases_keep_their_tables(scheme, mesh):
     creases = (np.array([[5, 6]]), np.array([5.0]), None)
-    assert quad_levels((p, cv, fo), creases=creases) == []
+    assert tableless_levels(mesh, scheme, creases=creases) == []

@@ -19,7 +19,7 @@ import pytest
 from meshes import DATA, bowtie, flower, read_obj, triangulated
 from ops_subdiv import Plan, Settings, StencilTable, subdivide
 from ops_subdiv import stencils, threads
-from ops_subdiv.catmull_clark import QuadMask
+from ops_subdiv.stencils import TablelessMap
 
 COUNTS = (2, 3, 7)
 
@@ -71,8 +71,8 @@ def run_case(scheme, n_threads, **settings):
 
 
 def tables_of(result):
-    """The stencil tables a run applied (the limit mask, and Catmull-Clark's levels of
-    quads without creases, are applied without one)."""
+    """The stencil tables a run applied (the limit mask, and Catmull-Clark's and Loop's
+    levels without creases, are applied without one)."""
     return [level.stencil for level in result.plan.levels
             if isinstance(level.stencil, StencilTable)]
 
@@ -160,7 +160,7 @@ def test_creased_nonmanifold_mesh_is_bit_identical_to_one_thread(small_blocks, n
 @pytest.mark.parametrize("scheme", sorted(CASES))
 def test_large_tables_are_laid_out_in_one_block_per_thread(small_blocks, scheme):
     creases = None
-    if scheme == "CATMULL_CLARK":  # its levels of quads have tables only with creases
+    if scheme != "BUTTERFLY":  # the other two have level tables only with creases
         p, cv, fo = CASES[scheme][0]()
         pairs = np.stack([cv[fo[:-1]], cv[fo[:-1] + 1]], axis=1)[::5]
         creases = (pairs, np.full(len(pairs), 2.5), None)
@@ -181,15 +181,18 @@ def test_the_limit_mask_makes_no_per_corner_ring_arrays():
     assert "corner_ring" not in vars(limit)
 
 
-def test_catmull_clark_quad_levels_are_applied_without_building_their_tables(small_blocks):
-    result = with_threads(2, lambda: run_case("CATMULL_CLARK", 2))
-    quads = [level.stencil for level in result.plan.levels[1:]]  # level 1 is made of quads
-    assert quads and all(isinstance(t, QuadMask) and t._table is None for t in quads)
+@pytest.mark.parametrize("scheme, first", [("CATMULL_CLARK", 1), ("LOOP", 0)])
+def test_uncreased_levels_are_applied_without_building_their_tables(small_blocks, scheme, first):
+    result = with_threads(2, lambda: run_case(scheme, 2))
+    maps = [level.stencil for level in result.plan.levels[first:]]  # CC: level 1 is quads
+    assert maps and all(isinstance(t, TablelessMap) and t._table is None for t in maps)
 
 
 @pytest.mark.parametrize("n", COUNTS)
-def test_catmull_clark_quad_mask_of_several_columns_is_bit_identical_to_one_thread(small_blocks, n):
-    mask = with_threads(1, lambda: run_case("CATMULL_CLARK", 1)).plan.levels[-1].stencil
+@pytest.mark.parametrize("scheme", ["CATMULL_CLARK", "LOOP"])
+def test_tableless_level_of_several_columns_is_bit_identical_to_one_thread(small_blocks, scheme,
+                                                                           n):
+    mask = with_threads(1, lambda: run_case(scheme, 1)).plan.levels[-1].stencil
     x = np.random.default_rng(3).normal(size=(mask.n_cols, 4))
     assert np.array_equal(with_threads(n, lambda: mask.apply(x)),
                           with_threads(1, lambda: mask.apply(x)))
@@ -205,8 +208,8 @@ def test_the_limit_mask_of_several_columns_is_bit_identical_to_one_thread(small_
 
 
 def test_tables_below_the_threshold_are_applied_in_one_thread():
-    result = run_case("LOOP", 7)  # the real threshold: every table of the hand is smaller
-    assert all(t.blocks is None for t in tables_of(result))
+    tables = tables_of(run_case("BUTTERFLY", 7))  # the real threshold: every table is smaller
+    assert tables and all(t.blocks is None for t in tables)
 
 
 def test_tables_below_the_threshold_give_the_same_bits():
@@ -214,8 +217,8 @@ def test_tables_below_the_threshold_give_the_same_bits():
 
 
 def test_real_threshold_makes_blocks_for_a_large_table():
-    p, cv, fo = spot_triangles()  # Loop: Catmull-Clark's levels of quads have no table
-    result = with_threads(2, lambda: subdivide(p, cv, fo, scheme="LOOP", levels=4))
+    p, cv, fo = spot_triangles()  # Butterfly's levels have tables (the others' not, uncreased)
+    result = with_threads(2, lambda: subdivide(p, cv, fo, scheme="BUTTERFLY", levels=4))
     assert len(result.plan.levels[-1].stencil.blocks[0]) == 3
 
 
