@@ -865,33 +865,36 @@ def _ring_in_faces(at, size):
 
 
 def _smooth_ring(topo, smooth, rank, scheme, corner_ring):
-    """The entries of the smooth tangent masks, per corner of the ``smooth`` vertices.
+    """The entries of the smooth tangent masks, per corner, and their weights.
+
+    Every corner is an entry (its vertex's row, its leading edge neighbour and,
+    Catmull-Clark, its face's opposite corner: the ring arrays themselves, no
+    copies); a corner's weights are a row of a small table of the distinct
+    ``(rank mod n, n)`` pairs (:func:`_turn_table`), a last row of zeros for
+    the corners of vertices that are not ``smooth``.
 
     Returns
     -------
     tuple
-        ``(rows, edge, face, weights)``: each corner's vertex, its leading edge
-        neighbour and (Catmull-Clark; else None) its face's opposite corner,
-        and the (4, k) weights of those two in the first and the second
-        tangent (:func:`smooth_tangent_weights`; Loop's face rows are 0).
+        ``(rows, edge, face, at, weights)``: each corner's vertex, ring
+        vertices (``face`` None for Loop), row of the weight table, and the
+        table's (4, m) weights, edge and face in the first tangent, then in
+        the second (:func:`smooth_tangent_weights`; Loop's face rows are 0).
     """
     cv = topo.corner_verts
-    cc = scheme == "CATMULL_CLARK"
-    every = bool(smooth.all())
-    c = None if every else np.flatnonzero(smooth[cv])
-    pick = (lambda a: a) if every else (lambda a: a[c])
     after, opposite = corner_ring
-    rows = pick(cv)
-    edge = pick(after)
-    face = pick(opposite) if cc else None
-    n = topo.vert_face_count[rows]
-    weights = np.zeros((4, rows.size))
+    n = topo.vert_face_count[cv]
+    use = smooth[cv]
+    n[~use] = 1  # no weights: the zero row below
+    at, table_i, table_n = _turn_table(rank, n)
+    weights = np.zeros((4, table_i.size + 1))
     for k, second in ((0, False), (1, True)):
-        e_w, f_w = smooth_tangent_weights(scheme, pick(rank), n, second)
-        weights[2 * k] = e_w
-        if cc:
-            weights[2 * k + 1] = f_w
-    return rows, edge, face, weights
+        e_w, f_w = _smooth_tangent_weights(scheme, table_i, table_n, second)
+        weights[2 * k, :-1] = e_w
+        if f_w is not None:
+            weights[2 * k + 1, :-1] = f_w
+    at[~use] = table_i.size
+    return cv, after, (opposite if scheme == "CATMULL_CLARK" else None), at, weights
 
 
 class TangentMasks:
@@ -899,20 +902,23 @@ class TangentMasks:
 
     The smooth vertices' masks read the same ring (each corner's leading edge
     neighbour and, for Catmull-Clark, its face's opposite corner) with two
-    weights, so those entries are kept once, per corner, and gathered once for
-    both tangents; creases, corners and the refined-on rows (a few) are two
-    ordinary stencil tables added on top.
+    weights, so those entries are gathered once for both tangents, from the
+    level's ring arrays (:attr:`LimitStencils.corner_ring`); the weights are
+    a small table of the distinct (rank, face count) pairs, each corner its
+    row (at 500k faces 16 MB of rows instead of 64 MB of weights).  Creases,
+    corners and the refined-on rows (a few) are two ordinary stencil tables
+    added on top.
 
     Parameters
     ----------
     ring : tuple
-        ``(rows, edge, face, weights)`` of :func:`_smooth_ring`.
+        ``(rows, edge, face, at, weights)`` of :func:`_smooth_ring`.
     first, second : StencilTable
         The other rows of the two masks.
     """
 
     def __init__(self, ring, first, second):
-        self.rows, self.edge, self.face, self.weights = ring
+        self.rows, self.edge, self.face, self.at, self.weights = ring
         self.first, self.second = first, second
         self.n_rows = first.n_rows
 
@@ -929,7 +935,7 @@ class TangentMasks:
         """
         p = np.asarray(positions, dtype=np.float64)
         out = [np.empty((self.n_rows, 3)), np.empty((self.n_rows, 3))]
-        w = self.weights
+        w, at = self.weights, self.at
 
         def axis(a):  # work arrays, not fresh ones (:func:`.stencils.scratch`)
             column = np.ascontiguousarray(p[:, a])
@@ -939,9 +945,12 @@ class TangentMasks:
                 column, self.face, out=stencils.scratch(size, slot=1), mode="clip")
             share, term = stencils.scratch(size, slot=2), stencils.scratch(size, slot=3)
             for k in range(2):
-                np.multiply(at_edge, w[2 * k], out=share)
+                np.take(w[2 * k], at, out=share, mode="clip")  # each corner's weight
+                share *= at_edge
                 if at_face is not None:
-                    share += np.multiply(at_face, w[2 * k + 1], out=term)
+                    np.take(w[2 * k + 1], at, out=term, mode="clip")
+                    term *= at_face
+                    share += term
                 out[k][:, a] = np.bincount(self.rows, weights=share, minlength=self.n_rows)
 
         threads.run_sized(axis, range(3), self.rows.size * 3, stencils.MIN_ENTRIES_PER_THREAD)
@@ -1020,26 +1029,46 @@ def _turn(i, n, sine=False):
     return out
 
 
-def _per_turn(weights, i, n):
-    """``weights(i, n)``, worked out once per distinct ``(i mod n, n)`` and gathered.
+def _turn_table(i, n):
+    """Every entry's place in a table of the distinct ``(i mod n, n)`` pairs.
 
     The masks of a smooth vertex depend only on its face count and the rank of
     the entry: a mesh of millions of corners has a few dozen distinct pairs
-    (mostly ``n = 4`` or ``6``), so the trigonometry runs on a small table and
-    every corner costs one gather.  The table's entries are computed by the
-    same formula from the same reduced ``i``, so the values are those of the
-    formula applied to every corner.
+    (mostly ``n = 4`` or ``6``), so the trigonometry can run on a small table
+    and every corner cost one gather.
+
+    Parameters
+    ----------
+    i, n : (k,) int
+        Ranks and face counts (``n >= 1``).
+
+    Returns
+    -------
+    at : (k,) int
+        Each entry's row of the table.
+    table_i, table_n : (m,) int
+        The table's pairs, ``i`` reduced modulo ``n``.
     """
     n = np.asarray(n, dtype=INDEX)
-    i = np.asarray(i, dtype=INDEX) % np.maximum(n, 1)
-    if n.size < 4096 or n.min() < 1:  # small: the formula itself
-        return weights(i, n)
+    i = np.asarray(i, dtype=INDEX) % n
     present = np.flatnonzero(np.bincount(n))  # the face counts that occur
     start = np.zeros(present[-1] + 1, dtype=INDEX)
     start[present] = np.cumsum(present) - present
     table_n = np.repeat(present, present)
     table_i = np.arange(table_n.size, dtype=INDEX) - np.repeat(start[present], present)
-    at = start[n] + i
+    return start[n] + i, table_i, table_n
+
+
+def _per_turn(weights, i, n):
+    """``weights(i, n)``, worked out once per distinct ``(i mod n, n)`` and gathered
+    (:func:`_turn_table`).  The table's entries are computed by the same formula
+    from the same reduced ``i``, so the values are those of the formula applied to
+    every entry."""
+    n = np.asarray(n, dtype=INDEX)
+    i = np.asarray(i, dtype=INDEX) % np.maximum(n, 1)
+    if n.size < 4096 or n.min() < 1:  # small: the formula itself
+        return weights(i, n)
+    at, table_i, table_n = _turn_table(i, n)
     return tuple(None if w is None else w[at] for w in weights(table_i, table_n))
 
 
