@@ -19,7 +19,7 @@ from .errors import SubdivisionError
 from .limit import LIMIT_SCHEMES, LimitStencils, finest_sharpness
 from .schemes import irregular_vertices, refine_all
 from .sharp import CutMesh, sharp_half_edges
-from .topology import INDEX, Topology
+from .topology import INDEX
 
 
 class Plan:
@@ -69,7 +69,8 @@ class Plan:
         The vertex sharpness of ``base`` (creases, non-manifold corners),
         None without either.
     levels : list of Refinement
-        One per level, with its stencil tables.
+        One per level, with its map (``stencil``: a stencil table, or the same map
+        applied without one, :class:`.stencils.TablelessMap`).
     face_origin : (F',) int
         The input face under every face of the finest level.
     sharp : CutMesh or None

@@ -43,9 +43,11 @@ class Refinement:
         The parent face of each child face.
     split : {'TRIANGLES', 'QUADS'}
         Which split made the child.
-    stencil : StencilTable or None
+    stencil : StencilTable, TablelessMap or None
         Child vertices from parent vertices by the scheme's masks (filled
-        in by the scheme module).
+        in by the scheme module): a table, or for Catmull-Clark's and Loop's
+        levels without creases the same map applied without one
+        (:class:`.stencils.TablelessMap`).
     new_irregular : (V',) bool
         Child vertices created by this step that are extraordinary (the
         face points of non-quad faces in Catmull-Clark).
@@ -398,7 +400,7 @@ def quad_split(topo):
         non-quad faces.
     """
     v, e, f, n = topo.n_verts, topo.n_edges, topo.n_faces, topo.n_corners
-    ce, prev, nxt = topo.corner_edge, topo.corner_prev, topo.corner_next
+    ce, prev = topo.corner_edge, topo.corner_prev
     c = np.arange(n, dtype=INDEX)
 
     child = np.empty((n, 4), dtype=INDEX)

@@ -48,7 +48,8 @@ class SubdivisionResult:
     face_origin : (F,) int64
         The input face each refined face lies in.
     levels : list of Refinement
-        One entry per level, with its stencil tables.
+        One entry per level, with its map (a stencil table, or the same map
+        applied without one).
     settings : Settings
         The settings the result was computed (or last reblended) with.
     spherical_iterations : int
