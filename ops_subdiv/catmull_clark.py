@@ -193,11 +193,10 @@ class QuadMask(TablelessMap):
         self.n_rows, self.n_cols = v + e + topo.n_faces, v
         self._work = 3 * topo.n_corners
         self._parts = (topo, mix)
-        self._corner_verts, self._edges = topo.corner_verts, topo.edges
+        self._corner_verts = topo.corner_verts
         faces = topo.edge_corners >> 2  # a quad's corners are 4 f .. 4 f + 3
         self._edge_faces = (np.ascontiguousarray(faces[:, 0]),
                             np.where(faces[:, 1] >= 0, faces[:, 1], faces[:, 0]))
-        self._boundary_edges = np.flatnonzero(topo.boundary_edge)
         self._vertices = UncreasedVertices(topo, mix, lambda n: (n - 2.0) / n,
                                            lambda n: 1.0 / (n * n))
 
@@ -205,25 +204,23 @@ class QuadMask(TablelessMap):
         return level_table(*self._parts)
 
     def _column(self, x, out):
-        v, cv, edges = self.n_cols, self._corner_verts, self._edges
-        e = edges.shape[0]
+        v, cv = self.n_cols, self._corner_verts
         f0, f1 = self._edge_faces
+        e = f0.size
         face_points = out[v + e:]
         corners = np.take(x, cv, out=scratch(cv.size), mode="clip").reshape(-1, 4)
         np.add.reduce(corners, axis=1, out=face_points)
         face_points *= 0.25
-        a, b = x[edges[:, 0]], x[edges[:, 1]]
+        a, b, ring = self._vertices.ends(x)
         edge_points = out[v:v + e]
         np.add(a, b, out=edge_points)
         # the vertices: their edge neighbours and face points, weighed
-        ring = np.bincount(edges[:, 0], weights=b, minlength=v)
-        ring += np.bincount(edges[:, 1], weights=a, minlength=v)
         faces = cv.reshape(-1, 4)
         for i in range(4):  # every face's point to its four vertices, no repeated copy
             ring += np.bincount(faces[:, i], weights=face_points, minlength=v)
         self._vertices.into(x, ring, out[:v])
         # the edge points last: their ends' sum is in place, their face points are done
-        boundary = self._boundary_edges
+        boundary = self._vertices.boundary_edges
         mid = 0.5 * edge_points[boundary]
         edge_points += face_points[f0]
         edge_points += face_points[f1]

@@ -271,7 +271,31 @@ class UncreasedVertices:
         self.ring_weight = np.zeros(topo.n_verts)
         self.ring_weight[smooth] = ring_weight(n)
         self._crease = np.flatnonzero(mix.rule == CREASE)
-        self._boundary = topo.edges[topo.boundary_edge]
+        self._edges = topo.edges
+        #: (B,) int: the level's boundary edges (their points are midpoints too)
+        self.boundary_edges = np.flatnonzero(topo.boundary_edge)
+        self._boundary = topo.edges[self.boundary_edges]
+
+    def ends(self, x):
+        """Every edge's two ends' values and every vertex's sum over its edge neighbours.
+
+        Parameters
+        ----------
+        x : (V,) float
+
+        Returns
+        -------
+        a, b : (E,) float
+            ``x`` at each edge's first and second end.
+        ring : (V,) float
+            Per vertex, the sum of ``x`` over its edge neighbours (a new array, for
+            :meth:`into` to add to and consume).
+        """
+        edges = self._edges
+        a, b = x[edges[:, 0]], x[edges[:, 1]]
+        ring = np.bincount(edges[:, 0], weights=b, minlength=x.size)
+        ring += np.bincount(edges[:, 1], weights=a, minlength=x.size)
+        return a, b, ring
 
     def into(self, x, ring, out):
         """The vertex points of ``x`` (V,) into ``out`` (V,).

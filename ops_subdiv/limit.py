@@ -763,10 +763,10 @@ class LimitMask(stencils.TablelessMap):
     (:func:`smooth_limit_weights`), and on the finest level of
     Catmull-Clark (quads) or Loop (triangles) every corner's next corner is an
     edge neighbour of its vertex and, in a quad, the corner after it the
-    opposite one, each once.  So :meth:`apply` gathers the values of every
-    face's corners once, and for each corner position of the faces adds its
-    face's next corner (Catmull-Clark: four times it plus the opposite
-    corner) to the corner's vertex (``bincount``), then weighs per vertex: no
+    opposite one, each once.  So :meth:`apply` gathers every corner's value,
+    turns it in place into its ring value from its face's corners (the next
+    corner; Catmull-Clark: four times it plus the opposite corner;
+    :func:`_ring_in_faces`), sums per vertex (``bincount``) and weighs: no
     table of 9 entries per vertex is built or kept (at 500k faces that table
     is 4.5M entries, 100 MB), and no per-corner ring array either (the
     tangent masks make theirs, :attr:`LimitStencils.corner_ring`, when a
@@ -894,7 +894,7 @@ def _smooth_ring(topo, smooth, rank, scheme, corner_ring):
         if f_w is not None:
             weights[2 * k + 1, :-1] = f_w
     at[~use] = table_i.size
-    return cv, after, (opposite if scheme == "CATMULL_CLARK" else None), at, weights
+    return cv, after, opposite, at, weights
 
 
 class TangentMasks:

@@ -152,11 +152,9 @@ class TriangleMask(TablelessMap):
         self.n_rows, self.n_cols = v + e, v
         self._work = 4 * e
         self._parts = (topo, mix)
-        self._edges = topo.edges
         opp = topo.edge_opposite_verts()  # -1 across a boundary: the edge's midpoint
         self._across = (np.ascontiguousarray(opp[:, 0]),
                         np.where(opp[:, 1] >= 0, opp[:, 1], opp[:, 0]))
-        self._boundary_edges = np.flatnonzero(topo.boundary_edge)
         self._vertices = UncreasedVertices(topo, mix, lambda n: 1.0 - n * loop_beta(n),
                                            loop_beta)
 
@@ -164,14 +162,12 @@ class TriangleMask(TablelessMap):
         return level_table(*self._parts)
 
     def _column(self, x, out):
-        v, edges = self.n_cols, self._edges
-        a, b = x[edges[:, 0]], x[edges[:, 1]]
-        ring = np.bincount(edges[:, 0], weights=b, minlength=v)
-        ring += np.bincount(edges[:, 1], weights=a, minlength=v)
+        v = self.n_cols
+        a, b, ring = self._vertices.ends(x)
         self._vertices.into(x, ring, out[:v])
         edge_points = out[v:]
         np.add(a, b, out=edge_points)
-        boundary = self._boundary_edges
+        boundary = self._vertices.boundary_edges
         mid = 0.5 * edge_points[boundary]
         edge_points *= 0.375
         o0, o1 = self._across
