@@ -49,7 +49,7 @@ from .clock import NO_CLOCK
 from .creases import VertexMix
 from .errors import SubdivisionError, first_indices
 from .refinement import triangle_split
-from .stencils import StencilBuilder, kept
+from .stencils import StencilBuilder, TablelessMap, kept
 from .topology import INDEX
 
 
@@ -195,7 +195,8 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
     -------
     Refinement
         ``stencil`` is the ``(V + E, V)`` map: identity rows for the old
-        vertices, then the edge points in edge order.
+        vertices, then the edge points in edge order; a :class:`ButterflyMask`
+        (no table) without creases, else the table of :func:`level_table`.
 
     Raises
     ------
@@ -205,43 +206,174 @@ def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
     with clock("topology"):
         level = triangle_split(topo)
     with clock("stencils"):
-        v, e = topo.n_verts, topo.n_edges
-        b = StencilBuilder(v + e, v)
-        b.add(np.arange(v), np.arange(v), 1.0)
-        rows = v + np.arange(e, dtype=INDEX)
-        cv = topo.corner_verts
-        es = np.zeros(e) if edge_sharpness is None else np.asarray(edge_sharpness, dtype=np.float64)
-        hard = topo.boundary_edge | (es >= 1.0)
-        w = np.where(topo.boundary_edge, 1.0, np.minimum(es, 1.0))
-        # non-manifold vertices (infinitely sharp, :mod:`.creases`) end crease
-        # chains and have no one-ring of their own
-        corner = (np.zeros(v, dtype=bool) if vertex_sharpness is None
-                  else np.isinf(vertex_sharpness))
-
-        # boundary and crease edges: the 4-point rule along their chain
-        crease = np.flatnonzero(w > 0)
-        _add_four_point(b, topo, rows[crease], topo.edges[crease], hard, w[crease], corner)
-
-        # smooth (and partly creased) interior edges
-        inner = np.flatnonzero(w < 1.0)
-        keep = 1.0 - w[inner]
-        h0, h1 = topo.edge_corners[inner, 0], topo.edge_corners[inner, 1]
-        hard_count = np.bincount(topo.edges[hard].ravel(), minlength=v)
-        # (a closed fan of two faces, back-to-back faces, has no K-stencil: K >= 3)
-        extra = (hard_count == 0) & (topo.valence != 6) & (topo.valence >= 3) & ~corner
-        x0, x1 = extra[cv[h0]], extra[cv[h1]]
-        regular = ~(x0 | x1)
-        r = rows[inner[regular]]
-        for h in (h0[regular], h1[regular]):
-            b.add(r, cv[h], 0.5 * keep[regular])
-            b.add(r, cv[topo.corner_prev[h]], 0.125 * keep[regular])
-            _add_wings(b, topo, r, h, hard, keep[regular])
-        both = x0 & x1
-        for x, hh in ((x0, h0), (x1, h1)):
-            scale = np.where(both[x], 0.5, 1.0) * keep[x]
-            _add_extraordinary(b, topo, rows[inner[x]], hh[x], scale)
-
-        level.stencil = b.build(blocks=True)  # applied: laid out for threads now
-        if edge_sharpness is not None or vertex_sharpness is not None:
+        creased = edge_sharpness is not None or vertex_sharpness is not None
+        if not creased and topo.n_faces:
+            level.stencil = ButterflyMask(topo)  # no table: the stencils applied as they are
+        else:
+            level.stencil = level_table(topo, edge_sharpness, vertex_sharpness)
+        if creased:
             VertexMix(topo, edge_sharpness, vertex_sharpness).pass_down(level, topo)
     return level
+
+
+def _extraordinary(topo, hard, corner):
+    """(V,) bool: the interior vertices whose edges take the one-ring stencil
+    (valence ``K != 6``, ``K >= 3``, on no hard edge and no ``corner``).
+
+    A closed fan of two faces (back-to-back faces) has no K-stencil (K >= 3).
+    """
+    hard_count = np.bincount(topo.edges[hard].ravel(), minlength=topo.n_verts)
+    return (hard_count == 0) & (topo.valence != 6) & (topo.valence >= 3) & ~corner
+
+
+def level_table(topo, edge_sharpness=None, vertex_sharpness=None, edges=None):
+    """The Butterfly map of one level as a table (the stencils of the module's docstring).
+
+    Parameters
+    ----------
+    topo : Topology
+        The coarse level, triangles (``V`` vertices, ``E`` edges).
+    edge_sharpness, vertex_sharpness : optional
+        As for :func:`refine`.
+    edges : (E,) bool, optional
+        Only the points of these edges, and no vertex rows (every other row
+        is empty): the part of a :class:`ButterflyMask` that keeps a table.
+
+    Returns
+    -------
+    StencilTable
+        ``(V + E, V)``: identity rows for the old vertices, then the edge
+        points in edge order; laid out in row blocks for threads.
+
+    Raises
+    ------
+    SubdivisionError
+        If the faces around an extraordinary vertex do not form a single fan.
+    """
+    v, e = topo.n_verts, topo.n_edges
+    b = StencilBuilder(v + e, v)
+    if edges is None:
+        b.add(np.arange(v), np.arange(v), 1.0)
+    rows = v + np.arange(e, dtype=INDEX)
+    cv = topo.corner_verts
+    es = np.zeros(e) if edge_sharpness is None else np.asarray(edge_sharpness, dtype=np.float64)
+    hard = topo.boundary_edge | (es >= 1.0)
+    w = np.where(topo.boundary_edge, 1.0, np.minimum(es, 1.0))
+    # non-manifold vertices (infinitely sharp, :mod:`.creases`) end crease
+    # chains and have no one-ring of their own
+    corner = (np.zeros(v, dtype=bool) if vertex_sharpness is None
+              else np.isinf(vertex_sharpness))
+    chosen = (lambda i: i) if edges is None else (lambda i: i[edges[i]])
+
+    # boundary and crease edges: the 4-point rule along their chain
+    crease = chosen(np.flatnonzero(w > 0))
+    _add_four_point(b, topo, rows[crease], topo.edges[crease], hard, w[crease], corner)
+
+    # smooth (and partly creased) interior edges
+    inner = chosen(np.flatnonzero(w < 1.0))
+    keep = 1.0 - w[inner]
+    h0, h1 = topo.edge_corners[inner, 0], topo.edge_corners[inner, 1]
+    extra = _extraordinary(topo, hard, corner)
+    x0, x1 = extra[cv[h0]], extra[cv[h1]]
+    regular = ~(x0 | x1)
+    r = rows[inner[regular]]
+    for h in (h0[regular], h1[regular]):
+        b.add(r, cv[h], 0.5 * keep[regular])
+        b.add(r, cv[topo.corner_prev[h]], 0.125 * keep[regular])
+        _add_wings(b, topo, r, h, hard, keep[regular])
+    both = x0 & x1
+    for x, hh in ((x0, h0), (x1, h1)):
+        scale = np.where(both[x], 0.5, 1.0) * keep[x]
+        _add_extraordinary(b, topo, rows[inner[x]], hh[x], scale)
+    return b.build(blocks=True)  # applied: laid out for threads now
+
+
+class ButterflyMask(TablelessMap):
+    """The Butterfly map of a level without creases, applied without a table.
+
+    The old vertices stay (identity rows).  An interior edge ``(a, b)`` with
+    no extraordinary end takes the 8-point stencil, which :meth:`apply` forms
+    from sums over the mesh instead of gathering its 8 points: with ``S(e)``
+    the sum of the two vertices across edge ``e`` (for a boundary edge, of
+    its own two ends) and ``T(f)`` the sum of ``S`` over the three edges of
+    triangle ``f``, the four wings of ``(a, b)`` add up to ``T(f_0) + T(f_1)
+    - 2 S(a, b) - 2 (a + b)`` over its two triangles, so the stencil is::
+
+        5/8 (a + b) + 1/4 S(a, b) - 1/16 (T(f_0) + T(f_1))
+
+    A wing across a boundary edge ``(p, q)`` of triangle ``(p, q, r)`` comes
+    out as ``S(p, q) - r = p + q - r``: the reflected wing of the module's
+    boundary rule.  Boundary edges (the 4-point rule) and edges with an
+    extraordinary end (the one-ring stencil) are few after the first level
+    and keep a small table (:func:`level_table` of those edges only).
+
+    That is the map of the whole table (about 10 entries per edge point; at
+    375k faces out, 1.4M entries, 35 MB) without building it.  The values
+    agree with the table's to rounding and are the same whatever the thread
+    count; the whole table is built on first read of its entries
+    (:class:`.stencils.TablelessMap`).
+
+    Parameters
+    ----------
+    topo : Topology
+        Triangles, without creases.
+
+    Raises
+    ------
+    SubdivisionError
+        If the faces around an extraordinary vertex do not form a single fan.
+    """
+
+    def __init__(self, topo):
+        v, e = topo.n_verts, topo.n_edges
+        self.n_rows, self.n_cols = v + e, v
+        self._work = 8 * e
+        self._topo = topo
+        boundary = topo.boundary_edge
+        extra = _extraordinary(topo, boundary, np.zeros(v, dtype=bool))
+        ends = topo.edges
+        special = boundary | extra[ends[:, 0]] | extra[ends[:, 1]]
+        self._rest = level_table(topo, edges=special)
+        self._special = np.flatnonzero(special)
+        self._boundary = np.flatnonzero(boundary)
+        self._ends = ends
+        opp, ec = topo.edge_opposite_verts(), topo.edge_corners
+        second = ec[:, 1] >= 0  # else a boundary edge: its S is its ends' sum, its row special
+        self._across = (np.ascontiguousarray(opp[:, 0]), np.where(second, opp[:, 1], opp[:, 0]))
+        # triangles are stored face after face: corner c is in face c // 3
+        self._faces = (ec[:, 0] // 3, np.where(second, ec[:, 1], ec[:, 0]) // 3)
+        self._corner_edge = topo.corner_edge
+
+    def _whole_table(self):
+        return level_table(self._topo)
+
+    def apply(self, values):
+        """The map applied to per-vertex values (:meth:`.stencils.StencilTable.apply`)."""
+        out = super().apply(values)
+        if self._rest.nnz:
+            out += self._rest.apply(values)
+        return out
+
+    def _column(self, x, out):
+        v = self.n_cols
+        out[:v] = x
+        pair = x[self._ends[:, 0]]
+        pair += x[self._ends[:, 1]]
+        o0, o1 = self._across
+        across = x[o0]
+        across += x[o1]
+        boundary = self._boundary
+        across[boundary] = pair[boundary]
+        ce = self._corner_edge
+        per_face = across[ce[0::3]]
+        per_face += across[ce[1::3]]
+        per_face += across[ce[2::3]]
+        f0, f1 = self._faces
+        points = out[v:]
+        np.add(per_face[f0], per_face[f1], out=points)
+        points *= -1.0 / 16.0
+        pair *= 0.625
+        points += pair
+        across *= 0.25
+        points += across
+        points[self._special] = 0.0  # the small table's rows (apply adds them)

@@ -11,6 +11,7 @@ import pytest
 from meshes import (cube, icosahedron, octahedron, quad_grid, read_obj, tetrahedron,
                     triangle_grid, vertex_mask)
 from ops_subdiv import subdivide
+from ops_subdiv.butterfly import ButterflyMask
 from ops_subdiv.catmull_clark import QuadMask
 from ops_subdiv.loop import TriangleMask
 from ops_subdiv.stencils import TablelessMap
@@ -209,11 +210,15 @@ def tableless_levels(mesh, scheme="CATMULL_CLARK", **settings):
     ("closed icosahedron", "LOOP", lambda: icosahedron(), {}),
     ("triangle grid", "LOOP", lambda: triangle_grid(3, 2), {}),
     ("open real triangles", "LOOP", lambda: read_obj("hand_lowres.obj"), {}),
+    ("closed icosahedron", "BUTTERFLY", lambda: icosahedron(), {}),
+    ("triangle grid", "BUTTERFLY", lambda: triangle_grid(3, 2), {}),
+    ("open real triangles", "BUTTERFLY", lambda: read_obj("hand_lowres.obj"), {}),
+    ("valence 4 everywhere", "BUTTERFLY", lambda: octahedron(), {}),
 ])
 def test_tableless_levels_apply_their_tables_map(name, scheme, mesh, settings):
     masks = tableless_levels(mesh(), scheme, **settings)
-    kind = QuadMask if scheme == "CATMULL_CLARK" else TriangleMask
-    # every level of quads (Catmull-Clark) or triangles (Loop) without creases
+    kind = {"CATMULL_CLARK": QuadMask, "LOOP": TriangleMask, "BUTTERFLY": ButterflyMask}[scheme]
+    # every level of quads (Catmull-Clark) or triangles (Loop, Butterfly) without creases
     assert masks and all(isinstance(m, kind) for m in masks)
     for mask_map in masks:
         x = np.random.default_rng(1).normal(size=(mask_map.n_cols, 3))
@@ -223,7 +228,8 @@ def test_tableless_levels_apply_their_tables_map(name, scheme, mesh, settings):
 
 
 @pytest.mark.parametrize("scheme, mesh", [("CATMULL_CLARK", quad_grid(3, 3)),
-                                          ("LOOP", triangle_grid(3, 3))])
+                                          ("LOOP", triangle_grid(3, 3)),
+                                          ("BUTTERFLY", triangle_grid(3, 3))])
 def test_levels_with_creases_keep_their_tables(scheme, mesh):
     creases = (np.array([[5, 6]]), np.array([5.0]), None)
     assert tableless_levels(mesh, scheme, creases=creases) == []

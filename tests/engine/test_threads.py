@@ -71,10 +71,18 @@ def run_case(scheme, n_threads, **settings):
 
 
 def tables_of(result):
-    """The stencil tables a run applied (the limit mask, and Catmull-Clark's and Loop's
-    levels without creases, are applied without one)."""
+    """The stencil tables a run applied (the limit mask, and the levels without creases,
+    are applied without one)."""
     return [level.stencil for level in result.plan.levels
             if isinstance(level.stencil, StencilTable)]
+
+
+def creases_of(scheme):
+    """Every fifth face's first edge of the case's mesh creased (sharpness 2.5): its
+    levels keep their tables."""
+    p, cv, fo = CASES[scheme][0]()
+    pairs = np.stack([cv[fo[:-1]], cv[fo[:-1] + 1]], axis=1)[::5]
+    return pairs, np.full(len(pairs), 2.5), None
 
 
 @pytest.mark.parametrize("n", COUNTS)
@@ -159,12 +167,8 @@ def test_creased_nonmanifold_mesh_is_bit_identical_to_one_thread(small_blocks, n
 
 @pytest.mark.parametrize("scheme", sorted(CASES))
 def test_large_tables_are_laid_out_in_one_block_per_thread(small_blocks, scheme):
-    creases = None
-    if scheme != "BUTTERFLY":  # the other two have level tables only with creases
-        p, cv, fo = CASES[scheme][0]()
-        pairs = np.stack([cv[fo[:-1]], cv[fo[:-1] + 1]], axis=1)[::5]
-        creases = (pairs, np.full(len(pairs), 2.5), None)
-    large = [t for t in tables_of(run_case(scheme, 3, creases=creases)) if t.nnz > 3 * 64]
+    large = [t for t in tables_of(run_case(scheme, 3, creases=creases_of(scheme)))
+             if t.nnz > 3 * 64]
     assert large and all(len(t.blocks[0]) == 4 for t in large)
 
 
@@ -181,7 +185,7 @@ def test_the_limit_mask_makes_no_per_corner_ring_arrays():
     assert "corner_ring" not in vars(limit)
 
 
-@pytest.mark.parametrize("scheme, first", [("CATMULL_CLARK", 1), ("LOOP", 0)])
+@pytest.mark.parametrize("scheme, first", [("CATMULL_CLARK", 1), ("LOOP", 0), ("BUTTERFLY", 0)])
 def test_uncreased_levels_are_applied_without_building_their_tables(small_blocks, scheme, first):
     result = with_threads(2, lambda: run_case(scheme, 2))
     maps = [level.stencil for level in result.plan.levels[first:]]  # CC: level 1 is quads
@@ -189,7 +193,7 @@ def test_uncreased_levels_are_applied_without_building_their_tables(small_blocks
 
 
 @pytest.mark.parametrize("n", COUNTS)
-@pytest.mark.parametrize("scheme", ["CATMULL_CLARK", "LOOP"])
+@pytest.mark.parametrize("scheme", ["CATMULL_CLARK", "LOOP", "BUTTERFLY"])
 def test_tableless_level_of_several_columns_is_bit_identical_to_one_thread(small_blocks, scheme,
                                                                            n):
     mask = with_threads(1, lambda: run_case(scheme, 1)).plan.levels[-1].stencil
@@ -208,7 +212,8 @@ def test_the_limit_mask_of_several_columns_is_bit_identical_to_one_thread(small_
 
 
 def test_tables_below_the_threshold_are_applied_in_one_thread():
-    tables = tables_of(run_case("BUTTERFLY", 7))  # the real threshold: every table is smaller
+    # the real threshold: every table is smaller
+    tables = tables_of(run_case("BUTTERFLY", 7, creases=creases_of("BUTTERFLY")))
     assert tables and all(t.blocks is None for t in tables)
 
 
@@ -217,9 +222,11 @@ def test_tables_below_the_threshold_give_the_same_bits():
 
 
 def test_real_threshold_makes_blocks_for_a_large_table():
-    p, cv, fo = spot_triangles()  # Butterfly's levels have tables (the others' not, uncreased)
-    result = with_threads(2, lambda: subdivide(p, cv, fo, scheme="BUTTERFLY", levels=4))
-    assert len(result.plan.levels[-1].stencil.blocks[0]) == 3
+    p, cv, fo = spot_triangles()  # creased: the levels keep their tables
+    result = with_threads(2, lambda: subdivide(p, cv, fo, scheme="BUTTERFLY", levels=4,
+                                               creases=creases_of("BUTTERFLY")))
+    table = result.plan.levels[-1].stencil
+    assert isinstance(table, StencilTable) and len(table.blocks[0]) == 3
 
 
 def test_real_threshold_on_a_large_table_gives_the_same_bits():
