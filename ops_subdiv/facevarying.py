@@ -240,10 +240,7 @@ def _first_corner(ids, n):
     return out
 
 
-#: Items (corners or face-varying vertices) per block of the block-by-block passes:
-#: whole faces of 3 or 4 corners, few enough for a block's temporaries to stay in
-#: the cache (fresh memory is slow to touch).
-_BLOCK = 12 * 4096
+_BLOCK = stencils.CORNER_BLOCK  # corners or face-varying vertices per block
 
 
 def limit_level(topo, ids, values):

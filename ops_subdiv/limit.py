@@ -763,12 +763,14 @@ class LimitMask(stencils.TablelessMap):
     (:func:`smooth_limit_weights`), and on the finest level of
     Catmull-Clark (quads) or Loop (triangles) every corner's next corner is an
     edge neighbour of its vertex and, in a quad, the corner after it the
-    opposite one, each once.  So :meth:`apply` gathers every corner's value,
-    turns it in place into its ring value from its face's corners (the next
-    corner; Catmull-Clark: four times it plus the opposite corner;
-    :func:`_ring_in_faces`), sums per vertex (``bincount``) and weighs: no
-    table of 9 entries per vertex is built or kept (at 500k faces that table
-    is 4.5M entries, 100 MB), and no per-corner ring array either (the
+    opposite one, each once.  So :meth:`apply` gathers the corners' values a
+    block of faces at a time (:data:`.stencils.CORNER_BLOCK` corners, a work
+    array that stays in the cache), turns them in place into their ring
+    values from their face's corners (the next corner; Catmull-Clark: four
+    times it plus the opposite corner; :func:`_ring_in_faces`), adds them per
+    vertex (``np.add.at``, in the corners' order) and weighs: no table of 9
+    entries per vertex is built or kept (at 500k faces that table is 4.5M
+    entries, 100 MB), and no per-corner array either (the
     tangent masks make theirs, :attr:`LimitStencils.corner_ring`, when a
     blend first needs them).  Creases, corners and the refined-on rows (few)
     are a small table on top.  The whole table (:attr:`table`) is built on
@@ -831,12 +833,16 @@ class LimitMask(stencils.TablelessMap):
     def _column(self, x, out):
         # per face, every corner's ring value from its face's corners (Catmull-Clark: 4 x
         # the next corner + the opposite corner; Loop: the next one), made in place of the
-        # gathered corners (one work array a thread), then summed per vertex
+        # gathered corners (one small work array a thread), then added per vertex
         vert_w, ring_w = self._ring
         cv = self._corner_verts
-        ring = np.take(x, cv, out=stencils.scratch(cv.size), mode="clip")
-        _ring_in_faces(ring, self._face_size)
-        sums = np.bincount(cv, weights=ring, minlength=self.n_rows)
+        sums = np.zeros(self.n_rows)
+        block = stencils.CORNER_BLOCK  # whole faces; the block's work array stays in the cache
+        for a in range(0, cv.size, block):
+            corners = cv[a:a + block]
+            ring = np.take(x, corners, out=stencils.scratch(corners.size), mode="clip")
+            _ring_in_faces(ring, self._face_size)
+            np.add.at(sums, corners, ring)  # in the corners' order, as bincount adds
         np.multiply(sums, ring_w, out=out)
         out += vert_w * x
 

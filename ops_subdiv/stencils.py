@@ -38,6 +38,11 @@ MIN_ENTRIES_PER_THREAD = 100_000
 #: rule group's period aliases with it).
 _SAMPLE_STRIDE = 61
 
+#: Items (corners, face-varying vertices) per block of the passes that go over the
+#: corners block by block: whole faces of 3 or 4 corners, few enough for a block's
+#: temporaries to stay in the cache (fresh memory is slow to touch).
+CORNER_BLOCK = 12 * 4096
+
 #: Up to this many blocks, the layout finds each block's entries by a search of
 #: their labels (one pass each), above it by one stable sort of the labels.
 _FEW_BLOCKS = 6
