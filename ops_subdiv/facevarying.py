@@ -49,7 +49,7 @@ def fvar_ids(corner_verts, values):
     return ids.ravel().astype(INDEX), first
 
 
-def smooth_level(topo, ids, values):
+def smooth_level(topo, ids, values, rough=None):
     """One Catmull-Clark level of face-varying values with linear boundaries.
 
     Parameters
@@ -60,6 +60,9 @@ def smooth_level(topo, ids, values):
         Face-varying vertex of every parent corner.
     values : (n, k) float
         Value of every face-varying vertex.
+    rough : (r,) int, optional
+        The parent's seam and boundary half-edges (:func:`_rough_half_edges`,
+        which finds them when not given).
 
     Returns
     -------
@@ -67,8 +70,11 @@ def smooth_level(topo, ids, values):
         Face-varying vertex of every child corner (quad split numbering).
     child_values : (n', k) float
         Some entries may be unused (the second side of a smooth edge).
+    child_rough : (r',) int
+        The child's seam and boundary half-edges (:func:`child_rough`).
     """
-    c = np.arange(topo.n_corners, dtype=INDEX)
+    # each per-corner temporary is dropped after its last use (at the finest level they
+    # are the largest arrays of a run)
     prv, twin = topo.corner_prev, topo.corner_twin
     n_ids, width = values.shape
     val = _gather_rows(values, ids)                    # per corner
@@ -88,7 +94,9 @@ def smooth_level(topo, ids, values):
 
     # smooth half-edges carry the same values on both sides; a vertex touched by
     # a seam or a boundary keeps its value
-    smooth, rough_vert = _smooth_half_edges(topo, ids)
+    if rough is None:
+        rough = _rough_half_edges(topo, ids)
+    rough_vert = _rough_vertices(topo, rough)
 
     # vertex points (one per parent face-varying vertex): (n - 2)/n of itself plus
     # 1/n^2 of every neighbour and face point, where no seam or boundary touches it
@@ -99,18 +107,30 @@ def smooth_level(topo, ids, values):
     sums = np.empty_like(values)
     for k in range(width):
         sums[:, k] = np.bincount(ids, weights=share[:, k], minlength=n_ids)
+    del share
     first = _first_corner(ids, n_ids)
     smooth_id = inner[first]
     nv = n[first]
+    del inner, n
     vert_val = np.where(smooth_id[:, None], ((nv - 2) / nv)[:, None] * values + sums, values)
 
-    # edge points: one slot per half-edge; a smooth edge's two sides share one
+    # edge points: one slot per half-edge; a smooth edge's two sides share one.  Inside,
+    # 1/2 of the midpoint and 1/4 of both face points; on seams and boundaries the midpoint
     edge_val = val + val_next
+    del val, val_next
     edge_val *= 0.5
-    opposite = np.where(smooth, twin, c)               # any valid corner where not smooth
-    inside = 0.5 * edge_val + 0.25 * (corner_centroid + _gather_rows(corner_centroid, opposite))
-    edge_val = np.where(smooth[:, None], inside, edge_val)
-    slot = np.where(smooth, topo.edge_corners[topo.corner_edge, 0], c)  # the edge's first half
+    opposite = twin.copy()
+    opposite[rough] = rough  # any valid corner where not smooth
+    inside = _gather_rows(corner_centroid, opposite)
+    del opposite
+    inside += corner_centroid
+    del corner_centroid
+    inside *= 0.25
+    inside += 0.5 * edge_val
+    inside[rough] = edge_val[rough]
+    edge_val = inside
+    slot = topo.edge_corners[topo.corner_edge, 0]  # the edge's first half where smooth
+    slot[rough] = rough
 
     # child corners: (vertex, edge of c, face, edge of prev c), as in refinement.quad_split
     child = np.empty((topo.n_corners, 4), dtype=INDEX)
@@ -119,10 +139,11 @@ def smooth_level(topo, ids, values):
     child[:, 2] = n_ids + topo.n_corners + topo.corner_face
     child[:, 3] = n_ids + slot[prv]
     # slots of the second half of smooth edges stay unused: no compaction (sorting) needed
-    return child.ravel(), np.concatenate([vert_val, edge_val, centroid])
+    return (child.ravel(), np.concatenate([vert_val, edge_val, centroid]),
+            child_rough(topo, rough, "QUADS"))
 
 
-def smooth_level_triangles(topo, ids, values):
+def smooth_level_triangles(topo, ids, values, rough=None):
     """One Loop level of face-varying values with linear boundaries.
 
     Inside an island, vertices take Loop's ``(1 - K beta)`` and ``beta`` mask
@@ -135,7 +156,9 @@ def smooth_level_triangles(topo, ids, values):
     n_c = topo.n_corners
     nxt, prv, twin = topo.corner_next, topo.corner_prev, topo.corner_twin
     val = values[ids]
-    smooth, rough_vert = _smooth_half_edges(topo, ids)
+    if rough is None:
+        rough = _rough_half_edges(topo, ids)
+    smooth, rough_vert = _smooth_half_edges(topo, rough)
 
     n_ids = values.shape[0]
     vert_val = values.copy()
@@ -167,19 +190,65 @@ def smooth_level_triangles(topo, ids, values):
     child[:, :3, 1] = n_ids + slot[c]
     child[:, :3, 2] = n_ids + slot[prv[c]]
     child[:, 3, :] = n_ids + slot[c]
-    return child.ravel(), np.concatenate([vert_val, edge_val])
+    return (child.ravel(), np.concatenate([vert_val, edge_val]),
+            child_rough(topo, rough, "TRIANGLES"))
 
 
-def _smooth_half_edges(topo, ids):
-    """Half-edges whose twin carries the same values at both ends, and the
-    vertices touched by a seam or a boundary."""
-    rough = _rough_half_edges(topo, ids)
+def child_rough(topo, rough, split):
+    """The child level's seam and boundary half-edges, from the parent's ``rough``.
+
+    A child half-edge is rough exactly when it is a half of a rough parent
+    half-edge: a smooth parent edge gives both sides one edge point (one
+    slot) and the halves of its two sides join the same face-varying
+    vertices, a rough one gives each side its own, and the edges inside a
+    parent face join corners of that face alone, which its child faces
+    share.  So the child's list is the parent's, split: no pass over the
+    child's corners and none of the child's twins (which the finest level
+    would otherwise derive and keep: 32 MB at 500k faces).
+
+    Parameters
+    ----------
+    topo : Topology
+        The parent level.
+    rough : (r,) int
+        Its rough half-edges (:func:`_rough_half_edges`; repeats allowed).
+    split : {'QUADS', 'TRIANGLES'}
+        The child numbering: :func:`.refinement.quad_split` or
+        :func:`.refinement.triangle_split`.
+
+    Returns
+    -------
+    (2 r,) int
+        Child corners: the half from each rough half-edge's start, then the
+        half to its end.
+    """
+    m = uniform_face_size(topo)
+    if m is None:
+        nxt = topo.corner_next[rough]
+    else:  # the next corner inside faces of m corners, without corner_next
+        nxt = rough + 1
+        nxt[nxt % m == 0] -= m
+    if split == "QUADS":  # child corner 4c leaves c's vertex, 4 next(c) + 3 enters next(c)'s
+        return np.concatenate([4 * rough, 4 * nxt + 3])
+    # triangles: corner c's child triangle is c + c // 3; its corner 0 leaves c's
+    # vertex, corner 2 of next(c)'s enters next(c)'s vertex
+    return np.concatenate([3 * (rough + rough // 3), 3 * (nxt + nxt // 3) + 2])
+
+
+def _smooth_half_edges(topo, rough):
+    """Half-edges whose twin carries the same values at both ends (all but
+    ``rough``), and the vertices touched by a seam or a boundary."""
     smooth = np.ones(topo.n_corners, dtype=bool)
     smooth[rough] = False
+    return smooth, _rough_vertices(topo, rough)
+
+
+def _rough_vertices(topo, rough):
+    """(V,) bool: the vertices at an end of a ``rough`` half-edge (a seam or a boundary)."""
     rough_vert = np.zeros(topo.n_verts, dtype=bool)
     rough_vert[topo.corner_verts[rough]] = True
     rough_vert[topo.corner_verts[topo.corner_next[rough]]] = True
-    return smooth, rough_vert
+    return rough_vert
 
 
 def _rough_half_edges(topo, ids):
@@ -243,7 +312,7 @@ def _first_corner(ids, n):
 _BLOCK = stencils.CORNER_BLOCK  # corners or face-varying vertices per block
 
 
-def limit_level(topo, ids, values):
+def limit_level(topo, ids, values, rough=None):
     """Face-varying values moved to their limit, with linear boundaries.
 
     Inside an island a value takes the scheme's smooth limit mask over its
@@ -271,6 +340,9 @@ def limit_level(topo, ids, values):
         The finest level (quads or triangles).
     ids : (C,) int
     values : (n, k) float
+    rough : (r,) int, optional
+        Its seam and boundary half-edges (:func:`child_rough`); found by
+        :func:`_rough_half_edges` when not given.
 
     Returns
     -------
@@ -285,8 +357,8 @@ def limit_level(topo, ids, values):
     # two tasks side by side: np.bincount works without the interpreter lock, the
     # block loops (and np.add.at) need it
     def ring_sums():
-        return _rough_half_edges(topo, ids), [_ring_sums(topo, ids, col, m, n_ids)
-                                              for col in columns]
+        return (_rough_half_edges(topo, ids) if rough is None else rough,
+                [_ring_sums(topo, ids, col, m, n_ids) for col in columns])
 
     tasks = [ring_sums, lambda: np.bincount(ids, minlength=n_ids)]
     (rough, sums), count = threads.run_sized(lambda task: task(), tasks, ids.size * width,
@@ -383,14 +455,16 @@ def smooth_corners(plan, corner_values, single=False, limit=False):
     topo = plan.base
     ids, first = fvar_ids(topo.corner_verts, v)
     values = v[first].astype(np.float32 if single else np.float64)
+    rough = None  # the base's seams found from its corners, every level's from its parent's
     for level in plan.levels:
         step = smooth_level if level.split == "QUADS" else smooth_level_triangles
-        ids, values = step(topo, ids, values)
+        ids, values, rough = step(topo, ids, values, rough)
         topo = level.topology
     if limit:
-        values = limit_level(topo, ids, values)
+        values = limit_level(topo, ids, values, rough)
     out = _gather_rows(values, ids)
     return out[:, 0] if squeeze else out
 
 
-__all__ = ["UV_SMOOTH", "fvar_ids", "smooth_level", "limit_level", "smooth_corners"]
+__all__ = ["UV_SMOOTH", "fvar_ids", "smooth_level", "child_rough", "limit_level",
+           "smooth_corners"]
