@@ -106,6 +106,8 @@ class Plan:
             self.base_vertex_sharpness = vs  # the normals' cut mesh takes it (sharp.py)
         self.levels = refine_all(self.base, settings.scheme, settings.levels,
                                  settings.boundary_smooth, es, vs, clock)
+        if self.levels:  # the output's connectivity, as Blender stores it
+            self.final.store_as_written()
         origin = (np.arange(self.base.n_faces, dtype=INDEX) if c.face_origin is None
                   else c.face_origin)
         for level in self.levels:

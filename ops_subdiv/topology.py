@@ -28,6 +28,10 @@ from .errors import SubdivisionError, first_indices
 
 INDEX = np.int64
 
+#: Blender's index dtype, in which the finest level's connectivity is kept
+#: (:meth:`Topology.store_as_written`)
+WRITTEN_INDEX = np.int32
+
 
 def group_sorted(keys):
     """Group equal integer keys by sorting (the idea of trimesh's ``group_rows``).
@@ -295,6 +299,25 @@ class Topology:
         self.edges, self.corner_edge = edges, corner_edge
         self._derive, self._derive_corners = derive, derive_corners
         # the per-corner links, twins and edge flags are computed on first use too
+        return self
+
+    def store_as_written(self):
+        """Keep the connectivity the output writes in Blender's int32 (:data:`WRITTEN_INDEX`).
+
+        The finest level's corners, faces, edges and corner edges are the
+        output mesh's: stored as Blender stores them, the output uses them as
+        they are instead of converting copies (at 500k faces 26 MB less kept,
+        and 26 MB less made while writing).  numpy widens int32 indices on
+        each gather, which the finest level's few gathers pay (their
+        conversion is a small part of a gather).  Any count a mesh Blender
+        can hold fits.
+        """
+        def narrow(a):
+            return a if a.dtype == WRITTEN_INDEX else a.astype(WRITTEN_INDEX)
+        self.corner_verts = narrow(self.corner_verts)
+        self.face_offsets = narrow(self.face_offsets)
+        self.edges = narrow(self.edges)
+        self.corner_edge = narrow(self.corner_edge)
         return self
 
     @cached_property

@@ -135,3 +135,20 @@ def test_a_refined_level_knows_its_boundary_edges_without_walking_its_corners(me
         topo = level.topology
         assert np.array_equal(topo.boundary_edge, topo.edge_corners[:, 1] < 0)
     assert cheap.any()
+
+
+@pytest.mark.parametrize("scheme", ["CATMULL_CLARK", "LOOP", "BUTTERFLY"])
+def test_the_finest_level_is_kept_in_blenders_int32_with_the_same_indices(scheme):
+    p, cv, fo = read_obj("hand_lowres.obj")
+    plan = Plan(p.shape[0], cv, fo, Settings(scheme=scheme, levels=2))
+    final = plan.final
+    arrays = (final.corner_verts, final.face_offsets, final.edges, final.corner_edge)
+    assert all(a.dtype == np.int32 for a in arrays)
+    # the same connectivity as refining the same levels by hand (int64 throughout)
+    topo = plan.base
+    for level in plan.levels:
+        topo = (catmull_clark.refine if scheme == "CATMULL_CLARK" else loop.refine)(topo).topology
+    assert np.array_equal(final.corner_verts, topo.corner_verts)
+    assert np.array_equal(final.edges, topo.edges)
+    assert np.array_equal(final.corner_edge, topo.corner_edge)
+    assert np.array_equal(final.face_offsets, topo.face_offsets)
