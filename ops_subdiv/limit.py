@@ -782,6 +782,10 @@ class LimitMask(stencils.TablelessMap):
     ``cols``, ``weights``, ``nnz``, ``blocks``, ``entry_counts``, ``row``).
     """
 
+    # np.add.at holds the interpreter lock: two threads on two columns took 10.9 ms
+    # against 4.6 ms in one (Loop, hand level 3, three columns)
+    _holds_gil = True
+
     def __init__(self, limit):
         # what the whole table is made of, not the LimitStencils (which holds the mask:
         # a cycle would keep a plan of hundreds of MB alive until the garbage collector)

@@ -255,6 +255,10 @@ class TablelessMap:
     """
 
     _table = None
+    #: True for a map whose columns hold the interpreter lock most of their time
+    #: (``np.add.at``): side by side on threads they would take turns and lose, so
+    #: they run one after the other in the calling thread
+    _holds_gil = False
 
     @property
     def table(self):
@@ -295,8 +299,9 @@ class TablelessMap:
         columns = [values] if values.ndim == 1 else [
             np.ascontiguousarray(values[:, k]) for k in range(values.shape[1])]
         out = np.empty((len(columns), self.n_rows))
+        work = 0 if self._holds_gil else self._work * len(columns)
         threads.run_sized(lambda k: self._column(columns[k], out[k]), range(len(columns)),
-                          self._work * len(columns), MIN_ENTRIES_PER_THREAD)
+                          work, MIN_ENTRIES_PER_THREAD)
         return out[0] if values.ndim == 1 else out.T
 
     def _column(self, x, out):

@@ -202,6 +202,22 @@ def test_tableless_level_of_several_columns_is_bit_identical_to_one_thread(small
                           with_threads(1, lambda: mask.apply(x)))
 
 
+def test_the_limit_masks_columns_run_in_the_calling_thread(small_blocks, monkeypatch):
+    # its np.add.at holds the interpreter lock: columns side by side would take turns
+    p, cv, fo, _ = spot_uv()
+    mask = with_threads(1, lambda: Plan(p.shape[0], cv, fo, Settings(levels=2))).limit_stencils()
+    column, seen = type(mask.position)._column, set()
+
+    def spy(self, x, out):
+        seen.add(threading.get_ident())
+        return column(self, x, out)
+
+    monkeypatch.setattr(type(mask.position), "_column", spy)
+    x = np.random.default_rng(4).normal(size=(mask.position.n_cols, 3))
+    with_threads(2, lambda: mask.position.apply(x))
+    assert seen == {threading.get_ident()}
+
+
 @pytest.mark.parametrize("n", COUNTS)
 def test_the_limit_mask_of_several_columns_is_bit_identical_to_one_thread(small_blocks, n):
     p, cv, fo, _ = spot_uv()
