@@ -307,8 +307,9 @@ class ButterflyMask(TablelessMap):
     extraordinary end (the one-ring stencil) are few after the first level
     and keep a small table (:func:`level_table` of those edges only).
 
-    That is the map of the whole table (about 10 entries per edge point; at
-    375k faces out, 1.4M entries, 35 MB) without building it.  The values
+    That is the map of the whole table (8 entries per regular edge point; on
+    Spot at 375k faces out, 1.17M entries, 28 MB, of which the small table
+    keeps 133k) without building it.  The values
     agree with the table's to rounding and are the same whatever the thread
     count; the whole table is built on first read of its entries
     (:class:`.stencils.TablelessMap`).
