@@ -50,7 +50,7 @@ from .creases import VertexMix
 from .errors import SubdivisionError, first_indices
 from .refinement import triangle_split
 from .stencils import StencilBuilder, TablelessMap, kept
-from .topology import INDEX
+from .topology import INDEX, both_sides
 
 
 def extraordinary_weights(valence):
@@ -338,22 +338,14 @@ class ButterflyMask(TablelessMap):
         self._special = np.flatnonzero(special)
         self._boundary = np.flatnonzero(boundary)
         self._ends = ends
-        opp, ec = topo.edge_opposite_verts(), topo.edge_corners
-        second = ec[:, 1] >= 0  # else a boundary edge: its S is its ends' sum, its row special
-        self._across = (np.ascontiguousarray(opp[:, 0]), np.where(second, opp[:, 1], opp[:, 0]))
-        # triangles are stored face after face: corner c is in face c // 3
-        self._faces = (ec[:, 0] // 3, np.where(second, ec[:, 1], ec[:, 0]) // 3)
+        # a boundary edge has one side: its S is its ends' sum, its row special
+        self._across = both_sides(topo.edge_opposite_verts())
+        # triangles are stored face after face: corner c is in face c // 3 (-1 stays -1)
+        self._faces = both_sides(topo.edge_corners // 3)
         self._corner_edge = topo.corner_edge
 
     def _whole_table(self):
         return level_table(self._topo)
-
-    def apply(self, values):
-        """The map applied to per-vertex values (:meth:`.stencils.StencilTable.apply`)."""
-        out = super().apply(values)
-        if self._rest.nnz:
-            out += self._rest.apply(values)
-        return out
 
     def _column(self, x, out):
         v = self.n_cols

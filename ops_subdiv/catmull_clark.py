@@ -31,6 +31,7 @@ from .creases import UncreasedVertices, VertexMix
 from .errors import SubdivisionError
 from .refinement import face_corner_pairs, quad_split, uniform_face_size
 from .stencils import StencilBuilder, TablelessMap, kept, scratch
+from .topology import both_sides
 
 BOUNDARY_SMOOTH = ("ALL", "PRESERVE_CORNERS")
 
@@ -194,9 +195,8 @@ class QuadMask(TablelessMap):
         self._work = 3 * topo.n_corners
         self._parts = (topo, mix)
         self._corner_verts = topo.corner_verts
-        faces = topo.edge_corners >> 2  # a quad's corners are 4 f .. 4 f + 3
-        self._edge_faces = (np.ascontiguousarray(faces[:, 0]),
-                            np.where(faces[:, 1] >= 0, faces[:, 1], faces[:, 0]))
+        # a quad's corners are 4 f .. 4 f + 3 (-1 stays -1: no second face)
+        self._edge_faces = both_sides(topo.edge_corners >> 2)
         self._vertices = UncreasedVertices(topo, mix, lambda n: (n - 2.0) / n,
                                            lambda n: 1.0 / (n * n))
 

@@ -222,12 +222,7 @@ def child_rough(topo, rough, split):
         Child corners: the half from each rough half-edge's start, then the
         half to its end.
     """
-    m = uniform_face_size(topo)
-    if m is None:
-        nxt = topo.corner_next[rough]
-    else:  # the next corner inside faces of m corners, without corner_next
-        nxt = rough + 1
-        nxt[nxt % m == 0] -= m
+    nxt = _next_corners(topo, rough)
     if split == "QUADS":  # child corner 4c leaves c's vertex, 4 next(c) + 3 enters next(c)'s
         return np.concatenate([4 * rough, 4 * nxt + 3])
     # triangles: corner c's child triangle is c + c // 3; its corner 0 leaves c's
@@ -274,6 +269,18 @@ def _rough_half_edges(topo, ids):
     rough = np.concatenate(parts) if parts else np.zeros(0, dtype=INDEX)
     seen = twin[rough]
     return np.concatenate([rough, seen[seen >= 0]])
+
+
+def _next_corners(topo, corners, m=None):
+    """The next corner of each of ``corners`` inside its face: arithmetic where every
+    face has ``m`` corners (:func:`.refinement.uniform_face_size`, found if not
+    given), without deriving ``corner_next``."""
+    m = uniform_face_size(topo) if m is None else m
+    if m is None:
+        return topo.corner_next[corners]
+    nxt = corners + 1
+    nxt[nxt % m == 0] -= m
+    return nxt
 
 
 def _next_per_corner(topo, values):
@@ -390,12 +397,7 @@ def limit_level(topo, ids, values, rough=None):
     # seams, boundaries and unused slots keep their values
     inner = count > 0
     inner[ids[rough]] = False
-    if m is None:
-        inner[ids[topo.corner_next[rough]]] = False
-    else:  # the next corner inside faces of m corners, without corner_next
-        ends = rough + 1
-        ends[ends % m == 0] -= m
-        inner[ids[ends]] = False
+    inner[ids[_next_corners(topo, rough, m)]] = False
     keep = np.flatnonzero(~inner)
     out[keep] = values[keep]
     return out

@@ -829,10 +829,7 @@ class LimitMask(stencils.TablelessMap):
         """
         if self._ring is None:
             return self.table.apply(values)
-        out = super().apply(values)
-        if self._rest.nnz:
-            out += self._rest.apply(values)
-        return out
+        return super().apply(values)  # the ring per column, creases and corners on top
 
     def _column(self, x, out):
         # per face, every corner's ring value from its face's corners (Catmull-Clark: 4 x
@@ -1075,10 +1072,9 @@ def _per_turn(weights, i, n):
     from the same reduced ``i``, so the values are those of the formula applied to
     every entry."""
     n = np.asarray(n, dtype=INDEX)
-    i = np.asarray(i, dtype=INDEX) % np.maximum(n, 1)
     if n.size < 4096 or n.min() < 1:  # small: the formula itself
-        return weights(i, n)
-    at, table_i, table_n = _turn_table(i, n)
+        return weights(np.asarray(i, dtype=INDEX) % np.maximum(n, 1), n)
+    at, table_i, table_n = _turn_table(i, n)  # reduces i itself
     return tuple(None if w is None else w[at] for w in weights(table_i, table_n))
 
 

@@ -25,6 +25,7 @@ from .clock import NO_CLOCK
 from .creases import UncreasedVertices, VertexMix
 from .refinement import triangle_split
 from .stencils import StencilBuilder, TablelessMap, kept
+from .topology import both_sides
 
 
 def loop_beta(valence):
@@ -152,9 +153,8 @@ class TriangleMask(TablelessMap):
         self.n_rows, self.n_cols = v + e, v
         self._work = 4 * e
         self._parts = (topo, mix)
-        opp = topo.edge_opposite_verts()  # -1 across a boundary: the edge's midpoint
-        self._across = (np.ascontiguousarray(opp[:, 0]),
-                        np.where(opp[:, 1] >= 0, opp[:, 1], opp[:, 0]))
+        # -1 across a boundary: the edge's midpoint (its row is overwritten)
+        self._across = both_sides(topo.edge_opposite_verts())
         self._vertices = UncreasedVertices(topo, mix, lambda n: 1.0 - n * loop_beta(n),
                                            loop_beta)
 

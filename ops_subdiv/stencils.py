@@ -248,13 +248,16 @@ class TablelessMap:
     :meth:`_column` (one column of the result) and :meth:`_whole_table` (the
     same map as a :class:`StencilTable`).  :meth:`apply` works the columns
     out side by side on the pool, each as in one thread, so the result is the
-    same whatever the thread count.  The whole table is built on first read
-    of its entries (``rows``, ``cols``, ``weights``, ``nnz``, ``blocks``,
-    :meth:`entry_counts`, :meth:`row`) and kept: the same interface as a
-    :class:`StencilTable`.
+    same whatever the thread count; a subclass's ``_rest`` (a
+    :class:`StencilTable` of the rows the columns leave at zero: creases,
+    boundaries, extraordinary vertices) is added on top.  The whole table is
+    built on first read of its entries (``rows``, ``cols``, ``weights``,
+    ``nnz``, ``blocks``, :meth:`entry_counts`, :meth:`row`) and kept: the
+    same interface as a :class:`StencilTable`.
     """
 
     _table = None
+    _rest = None
     #: True for a map whose columns hold the interpreter lock most of their time
     #: (``np.add.at``): side by side on threads they would take turns and lose, so
     #: they run one after the other in the calling thread
@@ -302,7 +305,10 @@ class TablelessMap:
         work = 0 if self._holds_gil else self._work * len(columns)
         threads.run_sized(lambda k: self._column(columns[k], out[k]), range(len(columns)),
                           work, MIN_ENTRIES_PER_THREAD)
-        return out[0] if values.ndim == 1 else out.T
+        out = out[0] if values.ndim == 1 else out.T
+        if self._rest is not None and self._rest.nnz:
+            out += self._rest.apply(values)
+        return out
 
     def _column(self, x, out):
         """Write the map of one column ``x`` (n_cols,) into ``out`` (n_rows,)."""

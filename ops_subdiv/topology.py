@@ -33,6 +33,26 @@ INDEX = np.int64
 WRITTEN_INDEX = np.int32
 
 
+def both_sides(pairs):
+    """The two columns of a per-edge pair, a missing second side filled by the first.
+
+    Parameters
+    ----------
+    pairs : (E, 2) int
+        Something of each side of every edge (its corners, faces, opposite
+        vertices), -1 for the second side of an edge that has none (a boundary).
+
+    Returns
+    -------
+    first, second : (E,) int
+        Contiguous; ``second`` is ``first`` where the edge has no second side,
+        so a gather through it is valid everywhere (the tableless maps overwrite
+        or fold away those rows).
+    """
+    return (np.ascontiguousarray(pairs[:, 0]),
+            np.where(pairs[:, 1] >= 0, pairs[:, 1], pairs[:, 0]))
+
+
 def group_sorted(keys):
     """Group equal integer keys by sorting (the idea of trimesh's ``group_rows``).
 
