@@ -45,8 +45,8 @@ class Refinement:
         Which split made the child.
     stencil : StencilTable, TablelessMap or None
         Child vertices from parent vertices by the scheme's masks (filled
-        in by the scheme module): a table, or for Catmull-Clark's and Loop's
-        levels without creases the same map applied without one
+        in by the scheme module): a table, or for a level without creases
+        (every scheme's) the same map applied without one
         (:class:`.stencils.TablelessMap`).
     new_irregular : (V',) bool
         Child vertices created by this step that are extraordinary (the
