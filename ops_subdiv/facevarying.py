@@ -22,10 +22,15 @@ way :mod:`.refinement` derives the connectivity.
 
 import numpy as np
 
-from . import stencils, threads
+from . import stencils
 from .loop import loop_beta
 from .refinement import uniform_face_size
-from .topology import INDEX
+from .topology import COUNT, INDEX
+
+#: the dtype of face-varying vertex numbers (``ids``): a level has fewer than
+#: twice as many as its corners, so any mesh Blender can hold fits, and the
+#: finest level's, one per output corner, take half the bytes of an index
+ID = np.int32
 
 UV_SMOOTH = ("NONE", "PRESERVE_BOUNDARIES")
 
@@ -40,13 +45,13 @@ def fvar_ids(corner_verts, values):
 
     Returns
     -------
-    ids : (C,) int
+    ids : (C,) int32 (:data:`ID`)
     per_id : (n,) int
         One corner of every face-varying vertex.
     """
     rows = np.concatenate([corner_verts[:, None].astype(np.float64), values], axis=1)
     _, first, ids = np.unique(rows, axis=0, return_index=True, return_inverse=True)
-    return ids.ravel().astype(INDEX), first
+    return ids.ravel().astype(ID), first
 
 
 def smooth_level(topo, ids, values, rough=None):
@@ -66,7 +71,7 @@ def smooth_level(topo, ids, values, rough=None):
 
     Returns
     -------
-    child_ids : (4 C,) int
+    child_ids : (4 C,) int32 (:data:`ID`)
         Face-varying vertex of every child corner (quad split numbering).
     child_values : (n', k) float
         Some entries may be unused (the second side of a smooth edge).
@@ -133,7 +138,7 @@ def smooth_level(topo, ids, values, rough=None):
     slot[rough] = rough
 
     # child corners: (vertex, edge of c, face, edge of prev c), as in refinement.quad_split
-    child = np.empty((topo.n_corners, 4), dtype=INDEX)
+    child = np.empty((topo.n_corners, 4), dtype=ID)
     child[:, 0] = ids
     child[:, 1] = n_ids + slot
     child[:, 2] = n_ids + topo.n_corners + topo.corner_face
@@ -185,7 +190,7 @@ def smooth_level_triangles(topo, ids, values, rough=None):
     slot[s] = topo.edge_corners[topo.corner_edge[s], 0]
 
     c = np.arange(n_c, dtype=INDEX).reshape(-1, 3)
-    child = np.empty((c.shape[0], 4, 3), dtype=INDEX)
+    child = np.empty((c.shape[0], 4, 3), dtype=ID)
     child[:, :3, 0] = ids[c]
     child[:, :3, 1] = n_ids + slot[c]
     child[:, :3, 2] = n_ids + slot[prv[c]]
@@ -305,7 +310,8 @@ def _gather_rows(values, index):
     8-byte word per row, several times faster than a row gather."""
     if values.dtype == np.float32 and values.ndim == 2 and values.shape[1] == 2:
         words = np.ascontiguousarray(values).view(np.int64).ravel()
-        return np.take(words, index).view(np.float32).reshape(-1, 2)
+        # indexing, not np.take: np.take first copies an int32 index (an ID) as int64
+        return words[index].view(np.float32).reshape(-1, 2)
     return values[index]
 
 
@@ -338,8 +344,7 @@ def limit_level(topo, ids, values, rough=None):
     Block by block, without per-corner arrays: one pass over the corners
     finds the seams and boundaries, one accumulates ``4 E + F`` (or ``E``) per
     face-varying vertex (both columns of a UV map at once, as one complex
-    column), while another thread counts every face-varying vertex's
-    corners.
+    column), and one counts every face-varying vertex's corners.
 
     Parameters
     ----------
@@ -361,15 +366,14 @@ def limit_level(topo, ids, values, rough=None):
     pair = width == 2 and values.dtype in (np.float32, np.float64)
     columns = ([np.ascontiguousarray(values).view(np.result_type(values.dtype, 1j)).ravel()]
                if pair else [values[:, k] for k in range(width)])
-    # two tasks side by side: np.bincount works without the interpreter lock, the
-    # block loops (and np.add.at) need it
-    def ring_sums():
-        return (_rough_half_edges(topo, ids) if rough is None else rough,
-                [_ring_sums(topo, ids, col, m, n_ids) for col in columns])
-
-    tasks = [ring_sums, lambda: np.bincount(ids, minlength=n_ids)]
-    (rough, sums), count = threads.run_sized(lambda task: task(), tasks, ids.size * width,
-                                             stencils.MIN_ENTRIES_PER_THREAD)
+    if rough is None:
+        rough = _rough_half_edges(topo, ids)
+    sums = [_ring_sums(topo, ids, col, m, n_ids) for col in columns]
+    # every face-varying vertex's corners: np.add.at, as np.bincount would first copy
+    # the ids as int64 (16 MB at 500k faces); both hold the interpreter lock, so no thread
+    # (a one of the count's own dtype: a Python int takes numpy's slow path, 20x slower)
+    count = np.zeros(n_ids, dtype=COUNT)
+    np.add.at(count, ids, COUNT(1))
     if pair:
         sums = [sums[0].real, sums[0].imag]
     # the weights per corner count (valence), from tables over the counts present

@@ -53,7 +53,7 @@ from .normals import normalize, vertex_normals_at
 from .refinement import uniform_face_size
 from .schemes import SCHEMES
 from .stencils import StencilBuilder, table_from_pieces
-from .topology import INDEX, Topology
+from .topology import COUNT, INDEX, Topology
 
 #: The schemes whose vertices move to a limit (Butterfly interpolates).
 LIMIT_SCHEMES = ("LOOP", "CATMULL_CLARK")
@@ -801,11 +801,18 @@ class LimitMask(stencils.TablelessMap):
             smooth = limit.rule == SMOOTH
             verts = limit.refined_on[0]
             smooth[verts] = False  # refined on: rows of their own
-            vert_w, edge_w, face_w = smooth_limit_weights(topo.vert_face_count, limit.scheme)
+            # the weights depend on the face count n alone: a table over the counts
+            # present, row 0 zeros (the vertices that are not smooth: no SMOOTH row is in
+            # no face), and each vertex its row (int32; two float64 weights per vertex
+            # would be 8 MB at 500k faces, kept with the plan)
+            counts = topo.vert_face_count
+            n = np.arange(int(counts.max(initial=0)) + 1)
+            vert_w, edge_w, face_w = smooth_limit_weights(np.maximum(n, 1), limit.scheme)
             # Catmull-Clark's edge weight is 4 face weights for every n: one weight per
             # vertex on (4 x next corner + opposite corner); Loop's on the next corner
             ring_w = face_w if size == 4 else edge_w
-            self._ring = (np.where(smooth, vert_w, 0.0), np.where(smooth, ring_w, 0.0))
+            vert_w[0] = ring_w[0] = 0.0
+            self._ring = (vert_w, ring_w, np.where(smooth, counts, 0).astype(COUNT))
             self._face_size = size
             self._rest = with_refined_rows(
                 limit_position_table(topo, limit.scheme, limit.rule, limit.sharp, smooth=False),
@@ -835,7 +842,7 @@ class LimitMask(stencils.TablelessMap):
         # per face, every corner's ring value from its face's corners (Catmull-Clark: 4 x
         # the next corner + the opposite corner; Loop: the next one), made in place of the
         # gathered corners (one small work array a thread), then added per vertex
-        vert_w, ring_w = self._ring
+        vert_w, ring_w, row = self._ring
         cv = self._corner_verts
         sums = np.zeros(self.n_rows)
         block = stencils.CORNER_BLOCK  # whole faces; the block's work array stays in the cache
@@ -844,8 +851,8 @@ class LimitMask(stencils.TablelessMap):
             ring = np.take(x, corners, out=stencils.scratch(corners.size), mode="clip")
             _ring_in_faces(ring, self._face_size)
             np.add.at(sums, corners, ring)  # in the corners' order, as bincount adds
-        np.multiply(sums, ring_w, out=out)
-        out += vert_w * x
+        np.multiply(sums, ring_w.take(row), out=out)
+        out += vert_w.take(row) * x
 
 
 def _ring_in_faces(at, size):

@@ -25,7 +25,7 @@ import numpy as np
 
 from .errors import SubdivisionError, first_indices
 from .stencils import StencilBuilder, StencilTable, kept
-from .topology import INDEX, Topology
+from .topology import COUNT, INDEX, Topology
 
 
 @dataclass
@@ -349,10 +349,11 @@ def triangle_split(topo):
 
     def derive():  # holds only the parent, which the plan keeps anyway
         efc = topo.edge_face_count
-        return (np.concatenate([topo.valence, 2 + 2 * efc]),
-                np.concatenate([topo.vert_face_count, 3 * efc]),
+        return (np.concatenate([topo.valence, 2 + 2 * efc], dtype=COUNT),
+                np.concatenate([topo.vert_face_count, 3 * efc], dtype=COUNT),
                 np.concatenate([topo.boundary_vert, topo.boundary_edge]),
-                np.concatenate([np.repeat(efc, 2), np.full(topo.n_corners, 2, dtype=INDEX)]),
+                np.concatenate([np.repeat(efc, 2), np.full(topo.n_corners, 2, dtype=COUNT)],
+                               dtype=COUNT),
                 _child_boundary_edges(topo))
 
     def derive_corners():
@@ -422,11 +423,11 @@ def quad_split(topo):
 
     def derive():  # holds only the parent, which the plan keeps anyway
         efc = topo.edge_face_count
-        return (np.concatenate([topo.valence, 2 + efc, topo.face_sizes]),
-                np.concatenate([topo.vert_face_count, 2 * efc, topo.face_sizes]),
+        return (np.concatenate([topo.valence, 2 + efc, topo.face_sizes], dtype=COUNT),
+                np.concatenate([topo.vert_face_count, 2 * efc, topo.face_sizes], dtype=COUNT),
                 np.concatenate([topo.boundary_vert, topo.boundary_edge,
                                 np.zeros(f, dtype=bool)]),
-                np.concatenate([np.repeat(efc, 2), np.full(n, 2, dtype=INDEX)]),
+                np.concatenate([np.repeat(efc, 2), np.full(n, 2, dtype=COUNT)], dtype=COUNT),
                 _child_boundary_edges(topo))
 
     def derive_corners():

@@ -32,6 +32,10 @@ INDEX = np.int64
 #: (:meth:`Topology.store_as_written`)
 WRITTEN_INDEX = np.int32
 
+#: the dtype of every level's per-vertex and per-edge counts (valences, face counts):
+#: half of an index's bytes, and any count a mesh Blender can hold fits
+COUNT = np.int32
+
 
 def both_sides(pairs):
     """The two columns of a per-edge pair, a missing second side filled by the first.
@@ -279,7 +283,7 @@ class Topology:
 
         self.edges = edges
         self.corner_edge = corner_edge
-        self.edge_face_count = count
+        self.edge_face_count = count.astype(COUNT)
         self.edge_corners = edge_corners
         self.corner_twin = twin
         self.boundary_edge = ~twinned
@@ -287,8 +291,8 @@ class Topology:
 
     def _build_vertex_counts(self):
         v = self.n_verts
-        self.valence = np.bincount(self.edges.ravel(), minlength=v)
-        self.vert_face_count = np.bincount(self.corner_verts, minlength=v)
+        self.valence = np.bincount(self.edges.ravel(), minlength=v).astype(COUNT)
+        self.vert_face_count = np.bincount(self.corner_verts, minlength=v).astype(COUNT)
         self.boundary_vert = np.bincount(self.edges[self.boundary_edge].ravel(),
                                          minlength=v) > 0
 

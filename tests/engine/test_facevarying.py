@@ -39,3 +39,20 @@ def test_each_levels_seams_are_the_halves_of_its_parents(scheme, mesh):
         topo = level.topology
         found = _rough_half_edges(topo, ids)  # from the level's own twins
         assert found.size and set(rough.tolist()) == set(found.tolist())
+
+
+@pytest.mark.parametrize("scheme", ["CATMULL_CLARK", "LOOP"])
+def test_face_varying_ids_are_int32_at_every_level(scheme):
+    # one per corner at the finest level: half an index's bytes (the UVs they give are
+    # checked against OpenSubdiv's in tests/blender and tests/engine/test_limit.py)
+    p, cv, fo = read_obj("hand_lowres.obj")
+    plan = Plan(p.shape[0], cv, fo, Settings(scheme=scheme, levels=2))
+    topo = plan.base
+    ids, first = fvar_ids(topo.corner_verts, plan.per_corner(seamed_uvs(p, cv, fo)))
+    assert ids.dtype == np.int32
+    values, rough = plan.per_corner(seamed_uvs(p, cv, fo))[first], None
+    for level in plan.levels:
+        step = smooth_level if level.split == "QUADS" else smooth_level_triangles
+        ids, values, rough = step(topo, ids, values, rough)
+        topo = level.topology
+        assert ids.dtype == np.int32

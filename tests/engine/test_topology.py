@@ -152,3 +152,14 @@ def test_the_finest_level_is_kept_in_blenders_int32_with_the_same_indices(scheme
     assert np.array_equal(final.edges, topo.edges)
     assert np.array_equal(final.corner_edge, topo.corner_edge)
     assert np.array_equal(final.face_offsets, topo.face_offsets)
+
+
+@pytest.mark.parametrize("refine, name", CASES)
+def test_every_levels_counts_are_int32(refine, name):
+    # valences and face counts take half an index's bytes at every level (the derived
+    # ones equal a fresh build's: test_derived_child_topology_equals_a_fresh_build)
+    topo = coarse(name, refine)
+    for _ in range(3):
+        for counts in (topo.valence, topo.vert_face_count, topo.edge_face_count):
+            assert counts.dtype == np.int32
+        topo = refine(topo).topology
