@@ -334,7 +334,7 @@ class ButterflyMask(TablelessMap):
         extra = _extraordinary(topo, boundary, np.zeros(v, dtype=bool))
         ends = topo.edges
         special = boundary | extra[ends[:, 0]] | extra[ends[:, 1]]
-        self._rest = level_table(topo, edges=special)
+        self._set_rest(level_table(topo, edges=special))
         self._special = np.flatnonzero(special)
         self._boundary = np.flatnonzero(boundary)
         self._ends = ends

@@ -814,9 +814,9 @@ class LimitMask(stencils.TablelessMap):
             vert_w[0] = ring_w[0] = 0.0
             self._ring = (vert_w, ring_w, np.where(smooth, counts, 0).astype(COUNT))
             self._face_size = size
-            self._rest = with_refined_rows(
+            self._set_rest(with_refined_rows(
                 limit_position_table(topo, limit.scheme, limit.rule, limit.sharp, smooth=False),
-                limit.refined_on, 0)
+                limit.refined_on, 0))
 
     def _whole_table(self):
         topo, scheme, rule, sharp, refined_on = self._parts
@@ -851,8 +851,8 @@ class LimitMask(stencils.TablelessMap):
             ring = np.take(x, corners, out=stencils.scratch(corners.size), mode="clip")
             _ring_in_faces(ring, self._face_size)
             np.add.at(sums, corners, ring)  # in the corners' order, as bincount adds
-        np.multiply(sums, ring_w.take(row), out=out)
-        out += vert_w.take(row) * x
+        np.multiply(sums, ring_w[row], out=out)  # indexing: take would copy the int32 rows
+        out += vert_w[row] * x
 
 
 def _ring_in_faces(at, size):

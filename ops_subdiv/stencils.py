@@ -248,16 +248,18 @@ class TablelessMap:
     :meth:`_column` (one column of the result) and :meth:`_whole_table` (the
     same map as a :class:`StencilTable`).  :meth:`apply` works the columns
     out side by side on the pool, each as in one thread, so the result is the
-    same whatever the thread count; a subclass's ``_rest`` (a
+    same whatever the thread count; a subclass's rest (a
     :class:`StencilTable` of the rows the columns leave at zero: creases,
-    boundaries, extraordinary vertices) is added on top.  The whole table is
+    boundaries, extraordinary vertices; :meth:`_set_rest`) is added on top, on
+    its own rows.  The whole table is
     built on first read of its entries (``rows``, ``cols``, ``weights``,
     ``nnz``, ``blocks``, :meth:`entry_counts`, :meth:`row`) and kept: the
     same interface as a :class:`StencilTable`.
     """
 
     _table = None
-    _rest = None
+    _rest = None  # the rest's rows as a table of their own (_set_rest)
+    _rest_rows = None  # and which rows of the map they are
     #: True for a map whose columns hold the interpreter lock most of their time
     #: (``np.add.at``): side by side on threads they would take turns and lose, so
     #: they run one after the other in the calling thread
@@ -306,9 +308,25 @@ class TablelessMap:
         threads.run_sized(lambda k: self._column(columns[k], out[k]), range(len(columns)),
                           work, MIN_ENTRIES_PER_THREAD)
         out = out[0] if values.ndim == 1 else out.T
-        if self._rest is not None and self._rest.nnz:
-            out += self._rest.apply(values)
+        if self._rest is not None:
+            out[self._rest_rows] += self._rest.apply(values)
         return out
+
+    def _set_rest(self, table):
+        """Add ``table`` (``n_rows`` by ``n_cols``) on top of the columns in :meth:`apply`.
+
+        It is kept as a table of its own rows only (the few with entries), so
+        that adding it makes no array of ``n_rows``: at 500k faces out, the
+        limit mask's creases and corners made a 12 MB array of positions (and
+        another of normals), almost all zeros, at the step that holds the most.
+        """
+        rows, local = np.unique(table.rows, return_inverse=True)
+        if rows.size == 0:
+            self._rest = self._rest_rows = None
+            return
+        self._rest_rows = rows
+        self._rest = StencilTable(local.ravel(), table.cols, table.weights, rows.size,
+                                  table.n_cols)
 
     def _column(self, x, out):
         """Write the map of one column ``x`` (n_cols,) into ``out`` (n_rows,)."""

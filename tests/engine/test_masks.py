@@ -227,6 +227,18 @@ def test_tableless_levels_apply_their_tables_map(name, scheme, mesh, settings):
         assert mask_map.apply(x[:, 0]) == pytest.approx(table.apply(x[:, 0]), abs=1e-13)
 
 
+def test_a_tableless_maps_boundary_rows_are_a_table_of_those_rows_alone():
+    # Butterfly's boundary edges (and the limit's boundary vertices) are a small table on
+    # top of the columns: it holds their rows only, so adding it makes no array of every
+    # row (its map is checked by test_tableless_levels_apply_their_tables_map)
+    plan = subdivide(*triangle_grid(8, 8), scheme="BUTTERFLY", levels=2).plan
+    mask_map = plan.levels[1].stencil
+    boundary = np.flatnonzero(plan.levels[0].topology.boundary_edge)
+    assert isinstance(mask_map, ButterflyMask)
+    assert np.array_equal(mask_map._rest_rows, plan.levels[0].topology.n_verts + boundary)
+    assert mask_map._rest.n_rows == boundary.size < mask_map.n_rows / 4
+
+
 @pytest.mark.parametrize("scheme, mesh", [("CATMULL_CLARK", quad_grid(3, 3)),
                                           ("LOOP", triangle_grid(3, 3)),
                                           ("BUTTERFLY", triangle_grid(3, 3))])
