@@ -19,7 +19,7 @@ from .errors import SubdivisionError
 from .limit import LIMIT_SCHEMES, LimitStencils, finest_sharpness
 from .schemes import irregular_vertices, refine_all
 from .sharp import CutMesh, sharp_half_edges
-from .topology import INDEX
+from .topology import INDEX, LEVEL_INDEX
 
 
 class Plan:
@@ -106,10 +106,8 @@ class Plan:
             self.base_vertex_sharpness = vs  # the normals' cut mesh takes it (sharp.py)
         self.levels = refine_all(self.base, settings.scheme, settings.levels,
                                  settings.boundary_smooth, es, vs, clock)
-        if self.levels:  # the output's connectivity, as Blender stores it
-            self.final.store_as_written()
-        origin = (np.arange(self.base.n_faces, dtype=INDEX) if c.face_origin is None
-                  else c.face_origin)
+        origin = (np.arange(self.base.n_faces, dtype=LEVEL_INDEX) if c.face_origin is None
+                  else c.face_origin.astype(LEVEL_INDEX))
         for level in self.levels:
             origin = origin[level.face_parent]
         self.face_origin = origin

@@ -25,7 +25,7 @@ import numpy as np
 
 from .errors import SubdivisionError, first_indices
 from .stencils import StencilBuilder, StencilTable, kept
-from .topology import COUNT, INDEX, Topology
+from .topology import COUNT, INDEX, LEVEL_INDEX, Topology
 
 
 @dataclass
@@ -215,8 +215,8 @@ def _half(topo, edge, vert, end=False):
 
 def _halves(topo):
     """The 2E child edges of the split parent edges, as sorted pairs."""
-    mid = topo.n_verts + np.arange(topo.n_edges, dtype=INDEX)
-    halves = np.empty((topo.n_edges, 2, 2), dtype=INDEX)
+    mid = topo.n_verts + np.arange(topo.n_edges, dtype=LEVEL_INDEX)
+    halves = np.empty((topo.n_edges, 2, 2), dtype=LEVEL_INDEX)
     halves[:, :, 0] = topo.edges
     halves[:, :, 1] = mid[:, None]
     return halves.reshape(-1, 2)
@@ -243,7 +243,7 @@ def _half_edge_corners(topo, start_child, end_child):
     stored = (h == ec[e, 0]) | (h == ec[e, 1])
     h, e, col = kept(stored, h, e, col)
     start_child, end_child = kept(stored, start_child, end_child)
-    out = np.full((2 * topo.n_edges, 2), -1, dtype=INDEX)
+    out = np.full((2 * topo.n_edges, 2), -1, dtype=LEVEL_INDEX)
     out[_half(topo, e, topo.corner_verts[h]), col] = start_child
     out[_half(topo, e, topo.corner_verts[topo.corner_next[h]], end=True), col] = end_child
     return out
@@ -328,7 +328,7 @@ def triangle_split(topo):
     verts3, edge3 = topo.corner_verts.reshape(f, 3), ce.reshape(f, 3)
     prev_edge3 = ce[prev].reshape(f, 3)
 
-    child = np.empty((f, 4, 3), dtype=INDEX)
+    child = np.empty((f, 4, 3), dtype=LEVEL_INDEX)
     child[:, :3, 0] = verts3
     child[:, :3, 1] = v + edge3
     child[:, :3, 2] = v + prev_edge3
@@ -336,13 +336,13 @@ def triangle_split(topo):
 
     cverts = child.ravel()
     e2 = 2 * topo.n_edges
-    cedge = np.empty((f, 4, 3), dtype=INDEX)
+    cedge = np.empty((f, 4, 3), dtype=LEVEL_INDEX)
     cedge[:, :3, 0] = _half(topo, edge3, verts3)
     cedge[:, :3, 1] = e2 + c
     cedge[:, :3, 2] = _half(topo, prev_edge3, verts3, end=True)
     cedge[:, 3, :] = e2 + nxt.reshape(f, 3)
     # inner edge 2E + c joins the midpoints of c's two edges
-    inner = np.empty((topo.n_corners, 2), dtype=INDEX)
+    inner = np.empty((topo.n_corners, 2), dtype=LEVEL_INDEX)
     np.minimum(ce[prev], ce, out=inner[:, 0])
     np.maximum(ce[prev], ce, out=inner[:, 1])
     inner += v
@@ -363,7 +363,7 @@ def triangle_split(topo):
         inner_corners = np.stack([3 * in_face + 1,
                                   3 * (4 * (allc // 3) + 3) + (prev - 3 * (allc // 3))], axis=1)
         return np.concatenate([_half_edge_corners(topo, 3 * in_face, 3 * (nxt + nxt // 3) + 2),
-                               inner_corners])
+                               inner_corners], dtype=LEVEL_INDEX)
 
     child_topo = Topology.from_parts(
         n_verts=v + topo.n_edges, corner_verts=cverts, face_size=3,
@@ -373,7 +373,7 @@ def triangle_split(topo):
     return Refinement(
         parent=topo,
         topology=child_topo,
-        face_parent=np.repeat(np.arange(f, dtype=INDEX), 4),
+        face_parent=np.repeat(np.arange(f, dtype=LEVEL_INDEX), 4),
         split="TRIANGLES",
         new_irregular=np.zeros(v + topo.n_edges, dtype=bool),
     )
@@ -404,7 +404,7 @@ def quad_split(topo):
     ce, prev = topo.corner_edge, topo.corner_prev
     c = np.arange(n, dtype=INDEX)
 
-    child = np.empty((n, 4), dtype=INDEX)
+    child = np.empty((n, 4), dtype=LEVEL_INDEX)
     child[:, 0] = topo.corner_verts
     child[:, 1] = v + ce
     child[:, 2] = v + e + topo.corner_face
@@ -413,13 +413,15 @@ def quad_split(topo):
     irregular = np.zeros(v + e + f, dtype=bool)
     irregular[v + e:] = topo.face_sizes != 4
 
-    cedge = np.empty((n, 4), dtype=INDEX)
+    cedge = np.empty((n, 4), dtype=LEVEL_INDEX)
     cedge[:, 0] = _half(topo, ce, topo.corner_verts)
     cedge[:, 1] = 2 * e + c
     cedge[:, 2] = 2 * e + prev
     cedge[:, 3] = _half(topo, ce[prev], topo.corner_verts, end=True)
     # inner edge 2E + c joins the face point to the midpoint of c's edge
-    inner = np.stack([v + ce, v + e + topo.corner_face], axis=1)
+    inner = np.empty((n, 2), dtype=LEVEL_INDEX)
+    inner[:, 0] = v + ce
+    inner[:, 1] = v + e + topo.corner_face
 
     def derive():  # holds only the parent, which the plan keeps anyway
         efc = topo.edge_face_count
@@ -433,7 +435,7 @@ def quad_split(topo):
     def derive_corners():
         c, nxt = np.arange(n, dtype=INDEX), topo.corner_next
         return np.concatenate([_half_edge_corners(topo, 4 * c, 4 * nxt + 3),
-                               np.stack([4 * c + 1, 4 * nxt + 2], axis=1)])
+                               np.stack([4 * c + 1, 4 * nxt + 2], axis=1)], dtype=LEVEL_INDEX)
 
     child_topo = Topology.from_parts(
         n_verts=v + e + f, corner_verts=child.ravel(), face_size=4,
@@ -442,7 +444,7 @@ def quad_split(topo):
     return Refinement(
         parent=topo,
         topology=child_topo,
-        face_parent=topo.corner_face.copy(),
+        face_parent=topo.corner_face.astype(LEVEL_INDEX),
         split="QUADS",
         new_irregular=irregular,
     )

@@ -28,9 +28,15 @@ from .errors import SubdivisionError, first_indices
 
 INDEX = np.int64
 
-#: Blender's index dtype, in which the finest level's connectivity is kept
-#: (:meth:`Topology.store_as_written`)
+#: Blender's index dtype (corners, faces, edges and corner edges of a mesh)
 WRITTEN_INDEX = np.int32
+
+#: the index dtype of every refined level (its corners, edges, faces and what is
+#: derived from them): Blender's, half the bytes of :data:`INDEX`.  A level has at
+#: most as many elements as the finest, which Blender holds, so every index fits;
+#: and the output writes the finest level's arrays as they are, with no converted
+#: copies.  numpy widens int32 indices inside each gather, a small part of its time
+LEVEL_INDEX = WRITTEN_INDEX
 
 #: the dtype of every level's per-vertex and per-edge counts (valences, face counts):
 #: half of an index's bytes, and any count a mesh Blender can hold fits
@@ -225,6 +231,9 @@ class Topology:
         On malformed arrays and faces with fewer than 3 corners.
     """
 
+    #: the index dtype of what is derived on first use (a refined level's: LEVEL_INDEX)
+    _index = INDEX
+
     def __init__(self, n_verts, corner_verts, face_offsets, edge_groups=None):
         self.n_verts = int(n_verts)
         self.corner_verts = np.ascontiguousarray(corner_verts, dtype=INDEX)
@@ -253,9 +262,9 @@ class Topology:
     def _corner_links(self):
         """Next and previous corner of every corner inside its face."""
         fo, n = self.face_offsets, self.n_corners
-        nxt = np.arange(1, n + 1, dtype=INDEX)
+        nxt = np.arange(1, n + 1, dtype=self._index)
         nxt[fo[1:] - 1] = fo[:-1]
-        prv = np.arange(-1, n - 1, dtype=INDEX)
+        prv = np.arange(-1, n - 1, dtype=self._index)
         prv[fo[:-1]] = fo[1:] - 1
         return nxt, prv
 
@@ -319,29 +328,11 @@ class Topology:
         self.corner_verts = corner_verts
         n = corner_verts.size
         self.n_corners, self.n_faces = n, n // face_size
-        self.face_offsets = np.arange(0, n + 1, face_size, dtype=INDEX)
+        self.face_offsets = np.arange(0, n + 1, face_size, dtype=LEVEL_INDEX)
         self.edges, self.corner_edge = edges, corner_edge
+        self._index = LEVEL_INDEX  # of what is derived on first use
         self._derive, self._derive_corners = derive, derive_corners
         # the per-corner links, twins and edge flags are computed on first use too
-        return self
-
-    def store_as_written(self):
-        """Keep the connectivity the output writes in Blender's int32 (:data:`WRITTEN_INDEX`).
-
-        The finest level's corners, faces, edges and corner edges are the
-        output mesh's: stored as Blender stores them, the output uses them as
-        they are instead of converting copies (at 500k faces 26 MB less kept,
-        and 26 MB less made while writing).  numpy widens int32 indices on
-        each gather, which the finest level's few gathers pay (their
-        conversion is a small part of a gather).  Any count a mesh Blender
-        can hold fits.
-        """
-        def narrow(a):
-            return a if a.dtype == WRITTEN_INDEX else a.astype(WRITTEN_INDEX)
-        self.corner_verts = narrow(self.corner_verts)
-        self.face_offsets = narrow(self.face_offsets)
-        self.edges = narrow(self.edges)
-        self.corner_edge = narrow(self.corner_edge)
         return self
 
     @cached_property
@@ -352,7 +343,7 @@ class Topology:
 
     @cached_property
     def edge_corners(self):
-        out = self._derive_corners()
+        out = self._derive_corners().astype(self._index, copy=False)
         self._derive_corners = None
         return out
 
@@ -378,7 +369,7 @@ class Topology:
 
     @cached_property
     def corner_face(self):
-        return np.repeat(np.arange(self.n_faces, dtype=INDEX), self.face_sizes)
+        return np.repeat(np.arange(self.n_faces, dtype=self._index), self.face_sizes)
 
     @cached_property
     def _links(self):
@@ -399,7 +390,7 @@ class Topology:
     @cached_property
     def corner_twin(self):
         ec = self.edge_corners
-        twin = np.full(self.n_corners, -1, dtype=INDEX)
+        twin = np.full(self.n_corners, -1, dtype=self._index)
         inner = ec[:, 1] >= 0
         twin[ec[inner, 0]] = ec[inner, 1]
         twin[ec[inner, 1]] = ec[inner, 0]

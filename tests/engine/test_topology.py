@@ -163,3 +163,18 @@ def test_every_levels_counts_are_int32(refine, name):
         for counts in (topo.valence, topo.vert_face_count, topo.edge_face_count):
             assert counts.dtype == np.int32
         topo = refine(topo).topology
+
+
+@pytest.mark.parametrize("scheme", ["CATMULL_CLARK", "LOOP", "BUTTERFLY"])
+def test_every_refined_level_and_what_it_derives_is_int32(scheme):
+    # half an index's bytes at every level, not only the finest (the indices equal a fresh
+    # build's: test_derived_child_topology_equals_a_fresh_build)
+    p, cv, fo = read_obj("hand_lowres.obj")
+    plan = Plan(p.shape[0], cv, fo, Settings(scheme=scheme, levels=3))
+    assert plan.face_origin.dtype == np.int32
+    for level in plan.levels:
+        topo = level.topology
+        for name in ("corner_verts", "face_offsets", "edges", "corner_edge", "edge_corners",
+                     "corner_twin", "corner_next", "corner_prev", "corner_face"):
+            assert getattr(topo, name).dtype == np.int32, name
+        assert level.face_parent.dtype == np.int32
