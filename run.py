@@ -405,7 +405,7 @@ def base_normals_of(mesh, mesh_input, settings, custom_normals, name, reports):
     return settings.resolved(corners is not None), corners
 
 
-def compute_job(job, settings, props, reports):
+def compute_job(job, settings, props, reports, keep_cage=True):
     """Read one mesh and subdivide it; fill ``job.output``.
 
     Parameters
@@ -416,6 +416,9 @@ def compute_job(job, settings, props, reports):
         For ``blend_attribute``, ``store_blend_weights`` and the Blender-side settings.
     reports : list of (str, str)
         ``(level, text)`` reports are appended here.
+    keep_cage : bool
+        False for a final result: it is written once and not kept, so it keeps
+        nothing for a re-blend (``SubdivisionResult.one_shot``).
 
     Raises
     ------
@@ -428,7 +431,7 @@ def compute_job(job, settings, props, reports):
     if mesh_input.n_triangulated:
         reports.append(('INFO', messages.triangulation_message(
             obj.name, mesh_input.n_triangulated, settings.scheme)))
-    job.follows = deform.follows(props, job.objects, mesh, getattr(props, "keep_cage", True))
+    job.follows = deform.follows(props, job.objects, mesh, keep_cage)
     custom_normals = compat.read_corner_normals(mesh) if mesh.has_custom_normals else None
     mesh_input = join_job(job, mesh_input, props, custom_normals, reports)
     if mesh_input.sharp_edges is not None:
@@ -465,6 +468,8 @@ def compute_job(job, settings, props, reports):
     dropped = mesh_io.dropped_data(mesh)
     if dropped:
         reports.append(('WARNING', messages.dropped_data_message(obj.name, dropped)))
+    if not keep_cage:  # final: written once, never re-blended (RESULTS keeps only cages')
+        result = result.one_shot()
     release_scratch()  # the engine's work arrays: not needed for the UV maps and the rest
     job.output = mesh_io.build_output(mesh_input, result, props.store_blend_weights,
                                       props.uv_smooth)
@@ -495,12 +500,14 @@ def note_context(job, settings, reports):
         reports.append(('INFO', messages.custom_normals_replaced_message(job.objects[0].name)))
 
 
-def compute_all(objects, props, reports, limit=preferences.DEFAULT_MAX_FACES, progress=None):
+def compute_all(objects, props, reports, limit=preferences.DEFAULT_MAX_FACES, progress=None,
+                keep_cage=True):
     """Phase one: check and compute every mesh of ``objects``, writing nothing.
 
     ``limit`` is the largest output (faces) allowed for one mesh.
     ``progress`` (a :class:`Progress`) is begun with two steps per mesh, one
     to compute and one to write, and advanced after each computed mesh.
+    ``keep_cage`` False makes every result final (:func:`compute_job`).
 
     Returns
     -------
@@ -527,7 +534,7 @@ def compute_all(objects, props, reports, limit=preferences.DEFAULT_MAX_FACES, pr
     if progress is not None:
         progress.begin(2 * len(jobs))
     for step, job in enumerate(jobs, start=1):
-        compute_job(job, settings, props, reports)
+        compute_job(job, settings, props, reports, keep_cage)
         note_context(job, settings, reports)
         if progress is not None:
             progress.update(step)
@@ -840,7 +847,7 @@ def _apply(context, objects, props, keep_cage, reports, record):
     with Progress(context) as progress:
         try:
             jobs = compute_all(objects, props, reports, max_output_faces(context),
-                               progress)
+                               progress, keep_cage)
         except Cancel as error:
             reports.append(('ERROR', str(error)))
             return False, messages.ordered_reports(reports)

@@ -33,8 +33,9 @@ with the plan, as ``use_limit_surface`` is on by default); ``positions``;
 through the limit table (0 for Butterfly, which interpolates); ``blend``) and the Blender side's (``read``; ``build_output`` = UV maps and
 arrays in Blender's dtypes; ``write`` = the mesh, Blender's surface normals,
 the final blend and the custom normals), and the peak memory numpy allocated
-during a run (tracemalloc, in a separate run) next to the size of the output
-mesh's arrays.
+during a run (tracemalloc, in two separate runs: a one-shot run, ``keep_cage=False``,
+whose result is final, and one that keeps its result for re-runs, the operator's
+default) next to the size of the output mesh's arrays.
 
 ``--threads N`` caps the engine's threads (the add-on's "Threads" preference;
 default 0, every core); the header line says how many it used.
@@ -188,8 +189,12 @@ def run_blender(base, levels, mode):
     return t
 
 
-def one_run(addon, base, scheme, levels, timings):
-    """The operator's steps one by one (as in run.py), timing each."""
+def one_run(addon, base, scheme, levels, timings, one_shot=False):
+    """The operator's steps one by one (as in run.py), timing each.
+
+    ``one_shot``: as with ``keep_cage=False`` (a final result, written once and not
+    kept: ``SubdivisionResult.one_shot`` before the UV maps and the write).
+    """
     from subdivision_shading import mesh_io, run
     from subdivision_shading.ops_subdiv import Settings, subdivide
     from subdivision_shading.ops_subdiv.stencils import release_scratch
@@ -200,18 +205,20 @@ def one_run(addon, base, scheme, levels, timings):
     result = subdivide(mesh_input.positions, mesh_input.corner_verts, mesh_input.face_offsets,
                        Settings(scheme=scheme, levels=levels), timings=timings,
                        defer_surface=True)
+    if one_shot:
+        result = result.one_shot()
     t2 = time.perf_counter()
     release_scratch()  # as run.py does before building the output, and again before the writes
     output = mesh_io.build_output(mesh_input, result, False, "PRESERVE_BOUNDARIES")  # as the operator
     release_scratch()
     t3 = time.perf_counter()
-    finished = []
-    mesh_io.write_mesh(obj.data, output, obj, lambda mesh: finished.append(
-        run.finish_with_blender_normals(mesh, result)) or finished[0].normals)
+    mesh_io.write_mesh(obj.data, output, obj,
+                       lambda mesh: run.finish_with_blender_normals(mesh, result).normals)
     t4 = time.perf_counter()
-    out_bytes = (sum(a.nbytes for a in (output.positions, output.corner_verts, output.loop_starts,
-                                        output.edges, output.corner_edges))
-                 + finished[0].normals.nbytes // 2  # float64 here, float32 in Blender
+    positions = output.positions  # float32, as Blender stores them (and the custom normals)
+    out_bytes = (2 * positions.nbytes
+                 + sum(a.nbytes for a in (output.corner_verts, output.loop_starts,
+                                          output.edges, output.corner_edges))
                  + sum(uv.values.size * 4 for uv in output.uv_maps))  # float32 in Blender
     drop(obj)
     timings.update(read=t1 - t0, build_output=t3 - t2, write=t4 - t3)
@@ -220,7 +227,9 @@ def one_run(addon, base, scheme, levels, timings):
 
 def phases(addon, base, scheme, levels, repeats=1):
     """Time per phase of an operator-equivalent run (the median of ``repeats`` runs,
-    phase by phase), then numpy's peak memory in another.
+    phase by phase), then numpy's peak memory in two more: a run that keeps its
+    result (the operator's default, a cage kept) and a one-shot run
+    (``keep_cage=False``).
 
     Output bytes count the arrays Blender stores: float32 positions, custom normals
     and UV maps, int32 corners, faces, edges and corner edges.
@@ -230,11 +239,13 @@ def phases(addon, base, scheme, levels, repeats=1):
         runs.append({})
         out_bytes = one_run(addon, base, scheme, levels, runs[-1])
     timings = {name: statistics.median(t.get(name, 0.0) for t in runs) for name in runs[0]}
-    tracemalloc.start()
-    one_run(addon, base, scheme, levels, {})
-    peak = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    return timings, peak, out_bytes
+    peaks = []
+    for one_shot in (True, False):
+        tracemalloc.start()
+        one_run(addon, base, scheme, levels, {}, one_shot)
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+    return timings, peaks, out_bytes
 
 
 def moved_positions(mesh):
@@ -264,10 +275,10 @@ def bench_case(addon, scheme, mesh_name, levels, repeats, phase_repeats=1):
         for mode in ("limit", "uniform", "apply"):
             times[mode].append(run_blender(base, levels, mode))
     med = {k: statistics.median(v) for k, v in times.items()}
-    timings, peak, out_bytes = phases(addon, base, scheme, levels, phase_repeats)
+    timings, (peak_once, peak), out_bytes = phases(addon, base, scheme, levels, phase_repeats)
     bpy.data.meshes.remove(base)
     return dict(scheme=scheme, mesh=mesh_name, levels=levels, faces=faces, med=med,
-                timings=timings, peak=peak, out_bytes=out_bytes)
+                timings=timings, peak_once=peak_once, peak=peak, out_bytes=out_bytes)
 
 
 def first_runs(addon, scheme, mesh_name, levels, order, threads):
@@ -288,7 +299,7 @@ def first_runs(addon, scheme, mesh_name, levels, order, threads):
 def print_table(rows):
     print("\n| scheme | mesh, levels | faces out | ours (s) | redo blend | deformed | "
           "live blend | blend again | live deformed | per frame | Blender limit | uniform | apply | ours / limit | ours / uniform | ours / apply | "
-          "ns / face | peak MB / output MB |")
+          "ns / face | peak MB one-shot, kept / output MB |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         m = r["med"]
@@ -302,8 +313,9 @@ def print_table(rows):
               f"{m['limit']:.3f} | {m['uniform']:.3f} | {m['apply']:.3f} | "
               f"{m['ours'] / m['limit']:.1f} | {m['ours'] / m['uniform']:.2f} | "
               f"{m['ours'] / m['apply']:.2f} | {1e9 * m['ours'] / r['faces']:.0f} | "
-              f"{r['peak'] / 2**20:.0f} / {r['out_bytes'] / 2**20:.0f} "
-              f"({r['peak'] / r['out_bytes']:.1f}x) |")
+              f"{r['peak_once'] / 2**20:.0f}, {r['peak'] / 2**20:.0f} / "
+              f"{r['out_bytes'] / 2**20:.0f} ({r['peak_once'] / r['out_bytes']:.1f}x, "
+              f"{r['peak'] / r['out_bytes']:.1f}x) |")
     print("\nTime per phase (s), one run:")
     names = ["read", "topology", "stencils", "limit_stencils", "positions", "normals", "limit",
              "blend", "build_output", "write"]

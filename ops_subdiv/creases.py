@@ -19,6 +19,8 @@ so are non-manifold vertices (:func:`nonmanifold_corners`), as OpenSubdiv
 makes them.
 """
 
+from functools import cached_property
+
 import numpy as np
 
 SMOOTH, CREASE, CORNER = 0, 1, 2
@@ -166,7 +168,6 @@ class VertexMix:
         v, e = topo.n_verts, topo.n_edges
         es = np.zeros(e) if edge_sharpness is None else np.asarray(edge_sharpness, float)
         vs = np.zeros(v) if vertex_sharpness is None else np.asarray(vertex_sharpness, float)
-        self.edge_weight = np.where(topo.boundary_edge, 1.0, np.minimum(es, 1.0))
         es_all = np.where(topo.boundary_edge, np.inf, es)
         vs_all = vs.copy()
         vs_all[topo.valence == 0] = np.inf  # loose vertices stay
@@ -177,6 +178,7 @@ class VertexMix:
         if not self.creased:
             self._without_creases(topo, es_all, vs_all)
             return
+        self.edge_weight = np.where(topo.boundary_edge, 1.0, np.minimum(es, 1.0))
         es_next, vs_next = np.maximum(es_all - 1.0, 0.0), np.maximum(vs_all - 1.0, 0.0)
         self.rule = vertex_rules(topo, es_all, vs_all)
         rule_next = vertex_rules(topo, es_next, vs_next)
@@ -201,14 +203,34 @@ class VertexMix:
     def _without_creases(self, topo, es_all, vs_all):
         """The rules without creases: every sharpness is 0 or infinite (boundaries,
         loose and pinned vertices), so no rule changes at the next level and every
-        vertex takes one mask whole."""
+        vertex takes one mask whole.  The weights follow from the rules and the
+        boundary edges, and are made only when read (a level's table: the
+        tableless maps read the rules alone): a (V, 3) and two (E,) float64
+        arrays less kept with every level's map."""
         if topo.boundary_edge.any() or vs_all.any():
             self.rule = vertex_rules(topo, es_all, vs_all)
         else:  # closed, nothing pinned: all smooth
             self.rule = np.full(topo.n_verts, SMOOTH, dtype=np.int8)
-        self.coef = np.zeros((topo.n_verts, 3))
-        self.coef[np.arange(topo.n_verts), self.rule] = 1.0
-        self._es_all = self._es_next = es_all
+        self._boundary_edge = topo.boundary_edge
+
+    # without creases, from the rules and the boundary edges (a creased mix sets its own)
+    @cached_property
+    def coef(self):
+        coef = np.zeros((self.rule.size, 3))
+        coef[np.arange(self.rule.size), self.rule] = 1.0
+        return coef
+
+    @cached_property
+    def edge_weight(self):
+        return np.where(self._boundary_edge, 1.0, 0.0)
+
+    @cached_property
+    def _es_all(self):
+        return np.where(self._boundary_edge, np.inf, 0.0)
+
+    @cached_property
+    def _es_next(self):
+        return self._es_all
 
     @property
     def smooth(self):

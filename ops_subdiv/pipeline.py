@@ -196,12 +196,13 @@ def evaluate(plan, positions, settings, *, base_normals=None, base_corner_normal
     if settings.use_limit_surface and plan.has_limit:
         # the limit: one more table at the finest level, for positions and normals
         with clock("limit"):
-            if not flat:  # FLAT positions lie on the coarse faces, their own limit
-                refined, p = p, plan.limit_stencils().position.apply(p)
+            # the normals first: the subdivided ones go before the limit positions come
             normals, cancelled, opposed, it = _average_normals(
                 plan.normal_limit_stencil(), normals, settings)
             n_cancelled, n_opposed = n_cancelled + cancelled, n_opposed + opposed
             iterations = max(iterations, it)
+            if not flat:  # FLAT positions lie on the coarse faces, their own limit
+                refined, p = p, plan.limit_stencils().position.apply(p)
     topo = plan.final
     with clock("blend"):
         b = carry_blend_weights(plan, settings, blend_weights)
@@ -214,7 +215,7 @@ def evaluate(plan, positions, settings, *, base_normals=None, base_corner_normal
         warnings=plan.cleaned.warnings + normal_warnings(n_opposed, n_cancelled, undefined)
         + _flip_warnings(plan, settings, base_positions, p),
         sharp_edges=None if plan.sharp is None else plan.sharp.sharp_edges,
-        refined_positions=refined)
+        refined_positions=refined, on_limit_surface=refined is not None)
     if defer_surface:
         return result
     with clock("surface"):

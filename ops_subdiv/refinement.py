@@ -155,6 +155,8 @@ def uniform_face_size(topo):
     -------
     int or None
     """
+    if topo.uniform_size is not None:  # a refined level: known without its face sizes
+        return topo.uniform_size if topo.n_faces and topo.uniform_size in (3, 4) else None
     sizes = topo.face_sizes
     if sizes.size and sizes[0] in (3, 4) and np.all(sizes == sizes[0]):
         return int(sizes[0])
@@ -444,7 +446,8 @@ def quad_split(topo):
     return Refinement(
         parent=topo,
         topology=child_topo,
-        face_parent=topo.corner_face.astype(LEVEL_INDEX),
+        # child faces are numbered like the parent corners: the parent's own corner faces
+        face_parent=topo.corner_face.astype(LEVEL_INDEX, copy=False),
         split="QUADS",
         new_irregular=irregular,
     )

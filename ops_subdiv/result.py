@@ -26,17 +26,21 @@ class SubdivisionResult:
     Attributes
     ----------
     positions : (V, 3) float64
-    corner_verts : (C,) int64
-    face_offsets : (F + 1,) int64
-    edges : (E, 2) int64
+        (float32 in a :meth:`one_shot` result).
+    corner_verts : (C,) int32
+    face_offsets : (F + 1,) int32
+    edges : (E, 2) int32
         Unique edges of the refined mesh, each row sorted.
-    corner_edges : (C,) int64
+    corner_edges : (C,) int32
         The edge of every corner's outgoing half-edge (Blender's ``.corner_edge``).
+        The connectivity is in Blender's dtype (:data:`.topology.LEVEL_INDEX`).
     normals : (V, 3) float64
         The shading normals: blended, unit length (None until
-        :meth:`finish` when the surface normals were deferred).
+        :meth:`finish` when the surface normals were deferred; float32 in
+        a :meth:`one_shot` result).
     subdivided_normals : (V, 3) float64
-        The subdivided normals before blending.
+        The subdivided normals before blending (None in a :meth:`one_shot`
+        result).
     surface_normals : (V, 3) float64
         Vertex normals of the refined geometry (None until :meth:`finish`
         when they were deferred); on the limit surface its exact normals,
@@ -45,7 +49,7 @@ class SubdivisionResult:
         are not needed for the result and are computed on first access.
     blend_weights : (V,) float64
         The blend weights carried to the refined mesh, in [0, 1].
-    face_origin : (F,) int64
+    face_origin : (F,) int32
         The input face each refined face lies in.
     levels : list of Refinement
         One entry per level, with its map (a stencil table, or the same map
@@ -71,7 +75,11 @@ class SubdivisionResult:
     refined_positions : (V, 3) float64 or None
         With ``use_limit_surface`` (Catmull-Clark, Loop, smooth geometry):
         the finest level's positions before the limit mask moved them to
-        :attr:`positions`; the tangent masks act on them.  None otherwise.
+        :attr:`positions`; the tangent masks act on them.  None otherwise,
+        and in a :meth:`one_shot` result.
+    on_limit_surface : bool
+        Whether :attr:`positions` lie on the limit surface (see
+        :attr:`has_limit_normals`).
     """
 
     positions: np.ndarray
@@ -93,13 +101,48 @@ class SubdivisionResult:
     sharp_edges: np.ndarray = None
     _surface_lazy: bool = field(default=False, repr=False)  # computed on first access
     refined_positions: np.ndarray = field(default=None, repr=False)
+    on_limit_surface: bool = False
 
     @property
     def has_limit_normals(self):
         """bool: whether the positions lie on the limit surface, so that the
         surface normals are its exact normals (:mod:`.limit`) and a caller's
         (:meth:`finish`) are not needed."""
-        return self.refined_positions is not None
+        return self.on_limit_surface
+
+    def one_shot(self):
+        """This result as a run that writes it once keeps it: nothing for a re-blend.
+
+        A run that makes its result final (Blender's *Keep Cage* off,
+        ``keep_cage=False``) writes it and lets it go, so the shading normals
+        are finished now and what only :meth:`reblend` reads is dropped: the
+        refined positions (which the tangent masks of the limit surface read),
+        the subdivided and the surface normals.  Positions and shading normals
+        are kept in float32, as Blender stores them.  At 500k faces out that
+        is 48 MB of float64 vertex arrays down to 12 MB, before the UV maps
+        and the write, the steps that hold the most.
+
+        Where the surface normals are to be the caller's and are still
+        deferred (:meth:`finish` with Blender's normals of the written mesh:
+        a blend other than the default's, off the limit surface) the result
+        is returned as it is.
+
+        Returns
+        -------
+        SubdivisionResult
+            :meth:`reblend` on it raises :class:`SubdivisionError`.
+        """
+        if self.subdivided_normals is None:  # one_shot already
+            return self
+        if self.normals is None and self.needs_surface_normals and not self.has_limit_normals:
+            return self
+        done = self if self.normals is not None else self.finish()
+        split = done.split_corner_normals
+        return replace(
+            done, positions=_single(done.positions), normals=_single(done.normals),
+            split_corner_normals=None if split is None else _single(split),
+            subdivided_normals=None, _surface=None, _surface_lazy=False,
+            refined_positions=None)
 
     @property
     def surface_normals(self):
@@ -199,6 +242,8 @@ class SubdivisionResult:
         -------
         SubdivisionResult
         """
+        if self.subdivided_normals is None:  # one_shot: finished already
+            return self
         warnings = list(self.warnings)
         if surface_normals is not None and not self.has_limit_normals:
             surface = normalize(surface_normals)
@@ -258,6 +303,9 @@ class SubdivisionResult:
         -------
         SubdivisionResult
         """
+        if self.subdivided_normals is None:
+            raise SubdivisionError("this result was made to be written once (one_shot) and "
+                                   "keeps no subdivided normals to blend anew: subdivide again")
         changes = {k: v for k, v in dict(blend_factor=blend_factor, blend_source=blend_source,
                                          blend_interpolation=blend_interpolation).items()
                    if v is not None}
@@ -296,6 +344,11 @@ class SubdivisionResult:
         if rule != "LINEAR" and self.has_limit_normals:  # where the positions went
             values = self.plan.limit_stencils().position.apply(values)
         return values
+
+
+def _single(values):
+    """``values`` in float32, C-contiguous (Blender's float arrays)."""
+    return np.ascontiguousarray(values, dtype=np.float32)
 
 
 def is_identity_blend(factor, weights):

@@ -233,6 +233,9 @@ class Topology:
 
     #: the index dtype of what is derived on first use (a refined level's: LEVEL_INDEX)
     _index = INDEX
+    #: the size of every face where a refined level says so (else None: see
+    #: :func:`.refinement.uniform_face_size`)
+    uniform_size = None
 
     def __init__(self, n_verts, corner_verts, face_offsets, edge_groups=None):
         self.n_verts = int(n_verts)
@@ -331,6 +334,7 @@ class Topology:
         self.face_offsets = np.arange(0, n + 1, face_size, dtype=LEVEL_INDEX)
         self.edges, self.corner_edge = edges, corner_edge
         self._index = LEVEL_INDEX  # of what is derived on first use
+        self.uniform_size = int(face_size)  # no (F,) array of face sizes needed to know it
         self._derive, self._derive_corners = derive, derive_corners
         # the per-corner links, twins and edge flags are computed on first use too
         return self
@@ -456,7 +460,7 @@ class Topology:
             (triangles only; -1 where the edge has no second face).
         """
         ec = self.edge_corners
-        opp = np.full(ec.shape, -1, dtype=INDEX)
+        opp = np.full(ec.shape, -1, dtype=self._index)
         has = ec >= 0
         opp[has] = self.corner_verts[self.corner_prev[ec[has]]]
         return opp

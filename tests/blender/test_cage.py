@@ -8,10 +8,12 @@ from bpy_helpers import (
     add_cube,
     assert_normals_close,
     corner_normals,
+    corner_verts,
     positions,
     run,
     run_expect_error,
     select_only,
+    uv_values,
 )
 
 pytestmark = pytest.mark.usefixtures("clean_scene")
@@ -186,6 +188,32 @@ def test_keep_cage_off_on_a_second_run_releases_the_cage(addon):
     run(levels=1)
     run(levels=2, keep_cage=False)
     assert len(obj.data.polygons) == 96 and cage_meshes() == []
+
+
+@pytest.mark.parametrize("settings", [{}, {"blend_factor": 0.5},
+                                      {"blend_factor": 0.5, "use_limit_surface": False}])
+def test_keep_cage_off_writes_the_mesh_a_kept_run_writes(addon, settings):
+    # a final result keeps nothing for a re-blend (SubdivisionResult.one_shot): the mesh,
+    # its custom normals and its UV map are the same as a run that keeps its cage writes.
+    # The UVs are not affine in the positions, so their limit (taken on the limit
+    # surface) moves them: a final result must still know it is on the limit surface
+    meshes = []
+    for keep in (True, False):
+        bpy.ops.mesh.primitive_grid_add(x_subdivisions=4, y_subdivisions=4)
+        obj = bpy.context.object
+        obj.name = f"Keep {keep}"
+        obj.data.vertices[7].co.z += 0.3
+        p = positions(obj.data)[corner_verts(obj.data)]
+        uv = np.stack([np.sin(3.0 * p[:, 0]), p[:, 1] ** 2], axis=1).astype(np.float32)
+        obj.data.attributes["UVMap"].data.foreach_set("vector", uv.ravel())
+        run(levels=3, keep_cage=keep, **settings)
+        meshes.append(obj.data)
+    kept, final = meshes
+    np.testing.assert_array_equal(positions(final), positions(kept))
+    np.testing.assert_array_equal(uv_values(final, "UVMap"), uv_values(kept, "UVMap"))
+    np.testing.assert_array_equal(corner_normals(final), corner_normals(kept))
+    assert len(final.polygons) == 16 * 64 and cage_meshes() == [
+        bpy.data.objects["Keep True"].subdivision_shading.cage]
 
 
 # --- Edit Cage ----------------------------------------------------------------------

@@ -1,0 +1,65 @@
+"""A result made to be written once (``SubdivisionResult.one_shot``) gives what the
+kept result gives, in Blender's float32, and keeps nothing a re-blend would read."""
+
+import numpy as np
+import pytest
+
+from meshes import read_obj
+from ops_subdiv import SubdivisionError, subdivide
+
+
+def uvs(p, cv, fo):
+    """Per-corner UVs from the positions, every fifth face an island of its own."""
+    face = np.repeat(np.arange(len(fo) - 1), np.diff(fo))
+    return p[cv, :2] + 10.0 * (face % 5 == 0)[:, None]
+
+
+@pytest.mark.parametrize("settings, defer", [
+    ({}, True),                                        # the default blend, on the limit
+    ({"blend_factor": 0.5}, True),                     # the engine's limit normals blended
+    ({"blend_factor": 0.5, "use_limit_surface": False}, False),  # finished by the engine
+    ({"scheme": "LOOP", "blend_factor": -0.5}, True),
+])
+def test_a_one_shot_result_has_the_kept_results_positions_and_normals_in_float32(settings,
+                                                                                 defer):
+    p, cv, fo = read_obj("hand_lowres.obj")
+    kept = subdivide(p, cv, fo, levels=2, defer_surface=defer, **settings)
+    once = kept.one_shot()
+    full = kept.finish()  # the engine's surface normals where a blend needs them
+    assert once.positions.dtype == once.normals.dtype == np.float32
+    assert np.array_equal(once.positions, full.positions.astype(np.float32))
+    assert np.array_equal(once.normals, full.normals.astype(np.float32))
+    assert once.refined_positions is None and once.subdivided_normals is None
+    assert once.surface_normals is None
+
+
+def test_a_one_shot_result_carries_uvs_and_vertex_data_as_the_kept_one():
+    # on the limit surface UVs and vertex data go to the limit too: the result still knows
+    p, cv, fo = read_obj("hand_lowres.obj")
+    kept = subdivide(p, cv, fo, levels=2, defer_surface=True)
+    once = kept.one_shot()
+    assert once.has_limit_normals and kept.has_limit_normals
+    uv = uvs(p, cv, fo)
+    assert np.array_equal(once.interpolate_corners(uv, "PRESERVE_BOUNDARIES"),
+                          subdivide(p, cv, fo, levels=2).interpolate_corners(
+                              uv, "PRESERVE_BOUNDARIES"))
+    weights = np.linspace(0.0, 1.0, p.shape[0])
+    assert np.array_equal(once.interpolate_vertices(weights, "SUBDIVISION"),
+                          kept.interpolate_vertices(weights, "SUBDIVISION"))
+
+
+def test_a_one_shot_result_whose_surface_normals_are_the_callers_waits_for_them():
+    # off the limit surface, a blend other than the default's takes the caller's (Blender's)
+    # normals of the written mesh: nothing can be finished before the write
+    p, cv, fo = read_obj("hand_lowres.obj")
+    kept = subdivide(p, cv, fo, levels=2, defer_surface=True, blend_factor=0.5,
+                     use_limit_surface=False)
+    assert kept.one_shot() is kept
+
+
+def test_a_one_shot_result_cannot_be_blended_anew():
+    p, cv, fo = read_obj("hand_lowres.obj")
+    once = subdivide(p, cv, fo, levels=2).one_shot()
+    with pytest.raises(SubdivisionError, match="subdivide again"):
+        once.reblend(blend_factor=0.5)
+    assert once.finish() is once  # finished already
