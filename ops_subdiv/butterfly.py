@@ -363,7 +363,9 @@ class ButterflyMask(TablelessMap):
         per_face += across[ce[2::3]]
         f0, f1 = self._faces
         points = out[v:]
-        np.add(per_face[f0], per_face[f1], out=points)
+        points[:] = per_face[f0]  # one work array at a time (one set per thread)
+        points += per_face[f1]
+        del per_face
         points *= -1.0 / 16.0
         pair *= 0.625
         points += pair

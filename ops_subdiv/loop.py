@@ -167,6 +167,7 @@ class TriangleMask(TablelessMap):
         self._vertices.into(x, ring, out[:v])
         edge_points = out[v:]
         np.add(a, b, out=edge_points)
+        del a, b, ring  # before the wings: a column's work arrays, one per thread
         boundary = self._vertices.boundary_edges
         mid = 0.5 * edge_points[boundary]
         edge_points *= 0.375

@@ -349,14 +349,17 @@ def triangle_split(topo):
     np.maximum(ce[prev], ce, out=inner[:, 1])
     inner += v
 
-    def derive():  # holds only the parent, which the plan keeps anyway
-        efc = topo.edge_face_count
-        return (np.concatenate([topo.valence, 2 + 2 * efc], dtype=COUNT),
-                np.concatenate([topo.vert_face_count, 3 * efc], dtype=COUNT),
-                np.concatenate([topo.boundary_vert, topo.boundary_edge]),
-                np.concatenate([np.repeat(efc, 2), np.full(topo.n_corners, 2, dtype=COUNT)],
-                               dtype=COUNT),
-                _child_boundary_edges(topo))
+    # each holds only the parent, which the plan keeps anyway
+    def efc():
+        return topo.edge_face_count
+
+    derive = dict(
+        valence=lambda: np.concatenate([topo.valence, 2 + 2 * efc()], dtype=COUNT),
+        vert_face_count=lambda: np.concatenate([topo.vert_face_count, 3 * efc()], dtype=COUNT),
+        boundary_vert=lambda: np.concatenate([topo.boundary_vert, topo.boundary_edge]),
+        edge_face_count=lambda: np.concatenate(
+            [np.repeat(efc(), 2), np.full(topo.n_corners, 2, dtype=COUNT)], dtype=COUNT),
+        boundary_edge=lambda: _child_boundary_edges(topo))
 
     def derive_corners():
         allc = np.arange(topo.n_corners, dtype=INDEX)
@@ -425,14 +428,19 @@ def quad_split(topo):
     inner[:, 0] = v + ce
     inner[:, 1] = v + e + topo.corner_face
 
-    def derive():  # holds only the parent, which the plan keeps anyway
-        efc = topo.edge_face_count
-        return (np.concatenate([topo.valence, 2 + efc, topo.face_sizes], dtype=COUNT),
-                np.concatenate([topo.vert_face_count, 2 * efc, topo.face_sizes], dtype=COUNT),
-                np.concatenate([topo.boundary_vert, topo.boundary_edge,
-                                np.zeros(f, dtype=bool)]),
-                np.concatenate([np.repeat(efc, 2), np.full(n, 2, dtype=COUNT)], dtype=COUNT),
-                _child_boundary_edges(topo))
+    # each holds only the parent, which the plan keeps anyway
+    def efc():
+        return topo.edge_face_count
+
+    derive = dict(
+        valence=lambda: np.concatenate([topo.valence, 2 + efc(), topo.face_sizes], dtype=COUNT),
+        vert_face_count=lambda: np.concatenate([topo.vert_face_count, 2 * efc(), topo.face_sizes],
+                                               dtype=COUNT),
+        boundary_vert=lambda: np.concatenate([topo.boundary_vert, topo.boundary_edge,
+                                              np.zeros(f, dtype=bool)]),
+        edge_face_count=lambda: np.concatenate([np.repeat(efc(), 2), np.full(n, 2, dtype=COUNT)],
+                                               dtype=COUNT),
+        boundary_edge=lambda: _child_boundary_edges(topo))
 
     def derive_corners():
         c, nxt = np.arange(n, dtype=INDEX), topo.corner_next

@@ -318,13 +318,16 @@ class Topology:
         pairs but need not be in lexicographic order (nor unique: the halves
         of a degenerate edge join the same two vertices).
 
-        ``derive()`` returns ``(valence, vert_face_count, boundary_vert,
-        edge_face_count, boundary_edge)``, and ``derive_corners()`` the
+        ``derive`` maps each of ``valence``, ``vert_face_count``,
+        ``boundary_vert``, ``edge_face_count`` and ``boundary_edge`` to a
+        function that makes it, and ``derive_corners()`` makes the
         ``edge_corners``; each is called on first use of what it gives: a
-        level that is refined further needs both, the finest level the counts
-        (for its limit masks) and the corners only for what walks its edges
-        (twins: UV smoothing, the tangent masks), as one array of two corners
-        per edge is as large as the edges.
+        level that is refined further needs them all, the finest level only
+        what its limit masks read (the face counts and the boundary edges:
+        not the valences nor the edge face counts, 6 MB at 500k faces) and
+        the corners only for what walks its edges (twins: UV smoothing, the
+        tangent masks), as one array of two corners per edge is as large as
+        the edges.
         """
         self = cls.__new__(cls)
         self.n_verts = int(n_verts)
@@ -339,11 +342,8 @@ class Topology:
         # the per-corner links, twins and edge flags are computed on first use too
         return self
 
-    @cached_property
-    def _derived(self):
-        out = self._derive()
-        self._derive = None  # let go of what the closure holds
-        return out
+    def _derived(self, name):
+        return self._derive.pop(name)()  # let go of what the function holds
 
     @cached_property
     def edge_corners(self):
@@ -353,19 +353,19 @@ class Topology:
 
     @cached_property
     def valence(self):
-        return self._derived[0]
+        return self._derived("valence")
 
     @cached_property
     def vert_face_count(self):
-        return self._derived[1]
+        return self._derived("vert_face_count")
 
     @cached_property
     def edge_face_count(self):
-        return self._derived[3]
+        return self._derived("edge_face_count")
 
     @cached_property
     def boundary_vert(self):
-        return self._derived[2]
+        return self._derived("boundary_vert")
 
     @cached_property
     def face_sizes(self):
@@ -389,7 +389,7 @@ class Topology:
 
     @cached_property
     def boundary_edge(self):
-        return self._derived[4]  # a refined level's (the others set it when built)
+        return self._derived("boundary_edge")  # a refined level's (the others set it when built)
 
     @cached_property
     def corner_twin(self):
