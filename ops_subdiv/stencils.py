@@ -25,7 +25,7 @@ import threading
 import numpy as np
 
 from . import threads
-from .topology import INDEX
+from .topology import INDEX, LEVEL_INDEX
 
 #: The least entries per thread for threads to pay in :meth:`StencilTable.apply`:
 #: below it a table is applied in one thread.  Measured on a 2-core machine
@@ -258,8 +258,7 @@ class TablelessMap:
     """
 
     _table = None
-    _rest = None  # the rest's rows as a table of their own (_set_rest)
-    _rest_rows = None  # and which rows of the map they are
+    _rest = None  # FewRows: the rows the columns leave at zero (_set_rest)
     #: True for a map whose columns hold the interpreter lock most of their time
     #: (``np.add.at``): side by side on threads they would take turns and lose, so
     #: they run one after the other in the calling thread
@@ -309,24 +308,13 @@ class TablelessMap:
                           work, MIN_ENTRIES_PER_THREAD)
         out = out[0] if values.ndim == 1 else out.T
         if self._rest is not None:
-            out[self._rest_rows] += self._rest.apply(values)
+            self._rest.add_to(values, out)
         return out
 
     def _set_rest(self, table):
-        """Add ``table`` (``n_rows`` by ``n_cols``) on top of the columns in :meth:`apply`.
-
-        It is kept as a table of its own rows only (the few with entries), so
-        that adding it makes no array of ``n_rows``: at 500k faces out, the
-        limit mask's creases and corners made a 12 MB array of positions (and
-        another of normals), almost all zeros, at the step that holds the most.
-        """
-        rows, local = np.unique(table.rows, return_inverse=True)
-        if rows.size == 0:
-            self._rest = self._rest_rows = None
-            return
-        self._rest_rows = rows
-        self._rest = StencilTable(local.ravel(), table.cols, table.weights, rows.size,
-                                  table.n_cols)
+        """Add ``table`` (``n_rows`` by ``n_cols``) on top of the columns in :meth:`apply`
+        (as :class:`FewRows`; None if it has no entries)."""
+        self._rest = FewRows(table) if table.nnz else None
 
     def _column(self, x, out):
         """Write the map of one column ``x`` (n_cols,) into ``out`` (n_rows,)."""
@@ -335,6 +323,62 @@ class TablelessMap:
     def _whole_table(self):
         """StencilTable: the same map with its entries."""
         raise NotImplementedError
+
+
+class FewRows:
+    """A few rows of a linear map, kept compactly and added onto their rows.
+
+    The rows a tableless map's columns leave at zero (creases, boundaries,
+    extraordinary vertices: :meth:`TablelessMap._set_rest`), as a
+    :class:`StencilTable` of those rows alone would hold them but in half its
+    bytes: the entries row after row, so that each row is one segment (its
+    first entry in ``starts``, no row per entry), int32 columns.  Adding them
+    onto the map's result makes no array of all its rows (at 500k faces out
+    the limit mask's creases and corners made one of 12 MB, almost all
+    zeros, at the step that holds the most).  Butterfly keeps one at every
+    level: 132k entries at every level of Spot (3.2 MB as a table, 1.6 MB
+    here).
+
+    Parameters
+    ----------
+    table : StencilTable
+        With at least one entry.
+
+    Attributes
+    ----------
+    rows : (m,) int32
+        The rows with entries, in order.
+    starts : (m,) int
+        Each row's first entry.
+    cols : (nnz,) int32
+    weights : (nnz,) float64
+    """
+
+    __slots__ = ("rows", "starts", "cols", "weights")
+
+    def __init__(self, table):
+        rows, local = np.unique(table.rows, return_inverse=True)
+        order = np.argsort(local.ravel(), kind="stable")  # a row's entries keep their order
+        self.rows = rows.astype(LEVEL_INDEX)
+        self.starts = np.searchsorted(local.ravel()[order], np.arange(rows.size))
+        self.cols = table.cols[order].astype(LEVEL_INDEX)
+        self.weights = table.weights[order]
+
+    def add_to(self, values, out):
+        """``out += T @ values`` on the rows with entries (``T`` the table given).
+
+        Parameters
+        ----------
+        values : (n_cols,) or (n_cols, k) float
+        out : (n_rows,) or (n_rows, k) float
+            Changed in place (a transposed, column-major view too).
+        """
+        for k in range(1 if values.ndim == 1 else values.shape[1]):
+            column = values if values.ndim == 1 else values[:, k]
+            gathered = column[self.cols]  # indexing: np.take would copy the int32 columns
+            gathered *= self.weights
+            target = out if out.ndim == 1 else out[:, k]
+            target[self.rows] += np.add.reduceat(gathered, self.starts)
 
 
 class StencilBuilder:

@@ -235,8 +235,8 @@ def test_a_tableless_maps_boundary_rows_are_a_table_of_those_rows_alone():
     mask_map = plan.levels[1].stencil
     boundary = np.flatnonzero(plan.levels[0].topology.boundary_edge)
     assert isinstance(mask_map, ButterflyMask)
-    assert np.array_equal(mask_map._rest_rows, plan.levels[0].topology.n_verts + boundary)
-    assert mask_map._rest.n_rows == boundary.size < mask_map.n_rows / 4
+    assert np.array_equal(mask_map._rest.rows, plan.levels[0].topology.n_verts + boundary)
+    assert boundary.size < mask_map.n_rows / 4
 
 
 @pytest.mark.parametrize("scheme, mesh", [("CATMULL_CLARK", quad_grid(3, 3)),
