@@ -12,7 +12,7 @@ words the fallbacks for the result's warnings.
 import numpy as np
 
 from .refinement import uniform_face_size
-from .stencils import row_sums
+from .stencils import CORNER_BLOCK, row_sums
 from .topology import Topology
 
 NORMAL_WEIGHTING = ("ANGLE", "AREA", "UNIFORM")
@@ -80,17 +80,22 @@ def _face_area_columns(topo, xyz):
     """
     size = uniform_face_size(topo)
     if size is not None:
-        q = topo.corner_verts.reshape(-1, size)
-        if size == 3:
-            a = _cross(_diff(xyz, q[:, 1], q[:, 0]), _diff(xyz, q[:, 2], q[:, 0]))
-        else:
-            a = _cross(_diff(xyz, q[:, 2], q[:, 0]), _diff(xyz, q[:, 3], q[:, 1]))
-        return tuple(0.5 * c for c in a)
+        return _uniform_face_areas(topo.corner_verts.reshape(-1, size), xyz)
     starts, cf, sizes = topo.face_offsets[:-1], topo.corner_face, topo.face_sizes
     rel = tuple(c[topo.corner_verts] for c in xyz)
     rel = tuple(c - (np.add.reduceat(c, starts) / sizes)[cf] for c in rel)
     nxt = tuple(c[topo.corner_next] for c in rel)
     return tuple(0.5 * np.add.reduceat(c, starts) for c in _cross(rel, nxt))
+
+
+def _uniform_face_areas(q, xyz):
+    """:func:`_face_area_columns` of faces that all have 3 or 4 corners, ``q`` (F, 3 or 4)
+    their vertices."""
+    if q.shape[1] == 3:
+        a = _cross(_diff(xyz, q[:, 1], q[:, 0]), _diff(xyz, q[:, 2], q[:, 0]))
+    else:
+        a = _cross(_diff(xyz, q[:, 2], q[:, 0]), _diff(xyz, q[:, 3], q[:, 1]))
+    return tuple(0.5 * c for c in a)
 
 
 def _triangle_edges(topo, xyz):
@@ -445,7 +450,7 @@ def normal_warnings(n_opposed=0, n_cancelled=0, undefined=0):
     return out
 
 
-def flipped_faces(base, base_positions, levels, positions):
+def flipped_faces(base, base_positions, fine, face_origin, positions):
     """Faces of the finest level whose normal points against their base face's.
 
     Butterfly interpolates, and on closed bumps its edge points overshoot so
@@ -458,8 +463,10 @@ def flipped_faces(base, base_positions, levels, positions):
     base : Topology
         The base mesh (level 0).
     base_positions : (V, 3) float
-    levels : list of Refinement
-        Its levels (``face_parent`` leads every fine face to its base face).
+    fine : Topology
+        The finest level.
+    face_origin : (F',) int
+        The base face under every face of ``fine`` (:attr:`.plan.Plan.face_origin`).
     positions : (V', 3) float
         Positions of the finest level.
 
@@ -467,15 +474,25 @@ def flipped_faces(base, base_positions, levels, positions):
     -------
     int
         The number of fine faces whose vector area has a negative dot product
-        with their base face's.
+        with their base face's.  Counted a block of fine faces at a time
+        (:data:`.stencils.CORNER_BLOCK` corners): at 1.5M faces out the
+        whole-level arrays of areas and gathered base areas were 72 MB, the
+        largest a Butterfly run made.
     """
-    if not levels:
+    if fine is base:
         return 0
-    origin = np.arange(base.n_faces)
-    for level in levels:
-        origin = origin[level.face_parent]
     coarse = _face_area_columns(base, _columns(base_positions))
-    fine = _face_area_columns(levels[-1].topology, _columns(positions))
+    xyz = _columns(positions)  # views when column-major (a level's positions are)
+    size = uniform_face_size(fine)
+    if size is None:  # not refined by a scheme: one block
+        return _count_against(_face_area_columns(fine, xyz), coarse, face_origin)
+    q, faces = fine.corner_verts.reshape(-1, size), CORNER_BLOCK // size
+    return sum(_count_against(_uniform_face_areas(q[a:a + faces], xyz), coarse,
+                              face_origin[a:a + faces]) for a in range(0, q.shape[0], faces))
+
+
+def _count_against(fine, coarse, origin):
+    """How many of the ``fine`` vector areas point against their ``coarse`` ones."""
     dot = sum(f * c[origin] for f, c in zip(fine, coarse))
     return int(np.count_nonzero(dot < 0))
 

@@ -236,7 +236,7 @@ def _flip_warnings(plan, settings, base_positions, positions):
     """Butterfly's faces turned inside out, as a warning (:func:`.normals.flipped_faces`)."""
     if settings.scheme != "BUTTERFLY" or settings.geometry == "FLAT":
         return []
-    n = flipped_faces(plan.base, base_positions, plan.levels, positions)
+    n = flipped_faces(plan.base, base_positions, plan.final, plan.face_origin, positions)
     return flipped_warning(n, plan.final.n_faces)
 
 

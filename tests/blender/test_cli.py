@@ -284,6 +284,31 @@ def test_the_command_runs_the_operator_static_unless_told(cli, monkeypatch):
     assert given[0]["deform_mode"] == 'STATIC' and given[1]["deform_mode"] == 'FOLLOW'
 
 
+def test_the_command_makes_a_final_result_for_a_mesh_file_and_keeps_the_cage_in_a_blend():
+    run_options = cli_options.run_options
+    assert run_options({}, "out.obj") == {"deform_mode": 'STATIC', "keep_cage": False}
+    assert run_options({}, "out.glb")["keep_cage"] is False
+    assert "keep_cage" not in run_options({}, "out.blend")  # the operator's: keep it
+    assert "keep_cage" not in run_options({}, None)  # the open file
+    assert "keep_cage" not in run_options({"deform_mode": 'FOLLOW'}, "out.obj")  # needs it
+    assert run_options({"keep_cage": True}, "out.obj")["keep_cage"] is True
+
+
+def test_a_mesh_file_written_with_a_final_result_equals_one_written_keeping_the_cage(
+        cli, tmp_path):
+    # the final result keeps nothing for a re-run (SubdivisionResult.one_shot) and makes no
+    # cage: the file is the same, and nothing of the run stays in Blender
+    cube = write_cube(tmp_path / "cube.obj")
+    assert cli.execute(["--levels", "2", "-o", str(tmp_path / "final.obj"), str(cube)]) == 0
+    assert not [mesh for mesh in bpy.data.meshes if mesh.name.endswith(" (cage)")]
+    assert cli.execute(["--levels", "2", "--keep-cage", "-o", str(tmp_path / "kept.obj"),
+                        str(cube)]) == 0
+    final, kept = ((tmp_path / name).read_text() for name in ("final.obj", "kept.obj"))
+    assert n_faces(tmp_path / "final.obj") == 96
+    strip = [line for line in final.splitlines() if not line.startswith("#")]
+    assert strip == [line for line in kept.splitlines() if not line.startswith("#")]
+
+
 def test_help_lists_every_operator_property(cli, capsys):
     rna = bpy.ops.object.subdivision_shading.get_rna_type()
     cli.execute(["--help"])

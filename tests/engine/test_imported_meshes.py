@@ -198,10 +198,22 @@ def brute_force_flips(p, cv, fo, r):
 def test_flipped_faces_are_those_whose_normal_points_against_the_input_face(levels):
     p, cv, fo = jittered_grid()
     r = refined(p, cv, fo, scheme="BUTTERFLY", levels=levels)
-    n = flipped_faces(r.plan.base, p, r.levels, r.positions)
+    n = flipped_faces(r.plan.base, p, r.plan.final, r.face_origin, r.positions)
     assert n == brute_force_flips(p, cv, fo, r) and n > 0
     loop = refined(p, cv, fo, scheme="LOOP", levels=levels)
-    assert flipped_faces(loop.plan.base, p, loop.levels, loop.positions) < n
+    assert flipped_faces(loop.plan.base, p, loop.plan.final, loop.face_origin,
+                         loop.positions) < n
+
+
+def test_flipped_faces_are_counted_the_same_in_small_blocks(monkeypatch):
+    # the count goes a block of fine faces at a time: blocks of 3 faces (9 corners), so
+    # blocks end inside the faces of one base face, give the brute force's count
+    import ops_subdiv.normals as normals
+    p, cv, fo = jittered_grid()
+    r = refined(p, cv, fo, scheme="BUTTERFLY", levels=2)
+    monkeypatch.setattr(normals, "CORNER_BLOCK", 9)
+    n = normals.flipped_faces(r.plan.base, p, r.plan.final, r.face_origin, r.positions)
+    assert n == brute_force_flips(p, cv, fo, r) and n > 0
 
 
 def test_the_flip_warning_names_the_count_and_what_to_do():
@@ -213,10 +225,10 @@ def test_the_flip_warning_names_the_count_and_what_to_do():
 def test_quads_are_counted_too():
     p, cv, fo = cube()
     r = refined(p, cv, fo, levels=2)
-    assert flipped_faces(r.plan.base, p, r.levels, r.positions) == 0
+    assert flipped_faces(r.plan.base, p, r.plan.final, r.face_origin, r.positions) == 0
     # against the same faces wound the other way, every refined face is inside out
     reversed_faces = np.concatenate([cv[a:b][::-1] for a, b in zip(fo[:-1], fo[1:])])
-    assert flipped_faces(Topology(len(p), reversed_faces, fo), p, r.levels,
+    assert flipped_faces(Topology(len(p), reversed_faces, fo), p, r.plan.final, r.face_origin,
                          r.positions) == r.n_faces
 
 
