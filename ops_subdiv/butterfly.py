@@ -285,7 +285,9 @@ def level_table(topo, edge_sharpness=None, vertex_sharpness=None, edges=None):
     for x, hh in ((x0, h0), (x1, h1)):
         scale = np.where(both[x], 0.5, 1.0) * keep[x]
         _add_extraordinary(b, topo, rows[inner[x]], hh[x], scale)
-    return b.build(blocks=True)  # applied: laid out for threads now
+    # applied: laid out for threads now (the small table of a ButterflyMask is sorted by
+    # row instead: stencils.FewRows)
+    return b.build(blocks=edges is None)
 
 
 class ButterflyMask(TablelessMap):

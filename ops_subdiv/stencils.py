@@ -357,10 +357,11 @@ class FewRows:
     __slots__ = ("rows", "starts", "cols", "weights")
 
     def __init__(self, table):
-        rows, local = np.unique(table.rows, return_inverse=True)
-        order = np.argsort(local.ravel(), kind="stable")  # a row's entries keep their order
-        self.rows = rows.astype(LEVEL_INDEX)
-        self.starts = np.searchsorted(local.ravel()[order], np.arange(rows.size))
+        order = np.argsort(table.rows, kind="stable")  # a row's entries keep their order
+        rows = table.rows[order]
+        self.starts = np.flatnonzero(np.concatenate(([True], rows[1:] != rows[:-1])))
+        self.rows = rows[self.starts].astype(LEVEL_INDEX)
+        del rows
         self.cols = table.cols[order].astype(LEVEL_INDEX)
         self.weights = table.weights[order]
 
