@@ -36,7 +36,6 @@ import numpy as np
 from . import compat, run
 from .cli_options import (
     COMMAND,
-    COMMAND_DEFAULTS,
     EXIT_FAILED,
     EXIT_OK,
     EXIT_USAGE,
@@ -55,6 +54,7 @@ from .cli_options import (
     ply_problem,
     stl_problem,
     parse_command_line,
+    run_options,
     specs_from_rna,
     written_problem,
 )
@@ -308,8 +308,9 @@ def count_faces(objects, sources=False):
     return sum(len(mesh.polygons) for mesh in meshes.values())
 
 
-def subdivide_objects(objects, options):
-    """Run the operator on these objects.
+def subdivide_objects(objects, options, output=None):
+    """Run the operator on these objects, with the settings given in ``options`` and
+    the command's defaults for writing ``output`` (:func:`cli_options.run_options`).
 
     Raises
     ------
@@ -325,7 +326,7 @@ def subdivide_objects(objects, options):
                     view_layer=context.view_layer, scene=context.scene)
     try:
         with context.temp_override(**override):
-            result = op('EXEC_DEFAULT', **{**COMMAND_DEFAULTS, **options})
+            result = op('EXEC_DEFAULT', **run_options(options, output))
     except RuntimeError as error:
         raise InputError(operator_message(error)) from None
     if 'FINISHED' not in result:
@@ -584,7 +585,7 @@ def process(conversion, request, say):
         found += f" read in {read_time:.2f} s"
     say(f"{found}; subdividing")
     names = [obj.name for obj in objects]
-    subdivide_objects(objects, request.options)
+    subdivide_objects(objects, request.options, conversion.output)
     run.release_plans()  # the next conversion is another file: the memory goes to the exporter
     warnings = [text for level, text in run.LAST_RUN.reports if level == 'WARNING']
     for text in warnings:

@@ -143,6 +143,37 @@ class OptionSpec:
 #: subdivides the mesh itself unless ``--deform-mode`` says otherwise.
 COMMAND_DEFAULTS = {"deform_mode": 'STATIC'}
 
+#: Defaults of the command that depend on the file written (:func:`run_options`), as
+#: its help says them.
+COMMAND_DEFAULT_TEXT = {
+    "keep_cage": "off for a mesh file written with the static result, on for a .blend",
+}
+
+
+def run_options(options, output):
+    """The operator's keyword arguments for one conversion: the settings given, the
+    command's defaults, and a final result for a mesh file.
+
+    A mesh file (OBJ, PLY, STL, glTF, FBX) holds the subdivided mesh and no cage, so a
+    static run written to one makes its result final (``keep_cage=False``, Keep Cage
+    off): it copies no cage and keeps nothing for a re-run, which also lowers its peak
+    memory (``SubdivisionResult.one_shot``).  A .blend file keeps the cage (a later run
+    in Blender starts from it) and so does a run that follows the deformation, which
+    needs it; ``--keep-cage`` keeps it anyway.
+
+    Parameters
+    ----------
+    options : dict
+        :func:`options_from_namespace`.
+    output : str or None
+        The file written (None: the open file, saved or not).
+    """
+    out = {**COMMAND_DEFAULTS, **options}
+    if ("keep_cage" not in options and output is not None and extension(output) != ".blend"
+            and out["deform_mode"] == 'STATIC'):
+        out["keep_cage"] = False
+    return out
+
 
 def _float32_round(value):
     """RNA stores floats as float32: 0.01 comes back as 0.0099999998."""
@@ -233,7 +264,8 @@ def _shown(value):
 
 def _help(spec):
     """Help text: the property's description, default and range."""
-    text = f"{spec.description.rstrip('.')} (default: {_shown(spec.default)}"
+    default = COMMAND_DEFAULT_TEXT.get(spec.name, None) or _shown(spec.default)
+    text = f"{spec.description.rstrip('.')} (default: {default}"
     if spec.kind in {'INT', 'FLOAT'}:
         text += f"; {_shown(spec.minimum)} to {_shown(spec.maximum)}"
     return (text + ")").replace("%", "%%")
@@ -375,7 +407,7 @@ def split_names(values):
 
 def options_from_namespace(namespace, specs):
     """The operator's keyword arguments: only the settings given (the command adds its
-    own defaults, :data:`COMMAND_DEFAULTS`, when it runs the operator)."""
+    own defaults when it runs the operator: :func:`run_options`)."""
     values = vars(namespace)
     options = {}
     for spec in specs:

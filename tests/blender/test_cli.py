@@ -303,10 +303,12 @@ def test_a_mesh_file_written_with_a_final_result_equals_one_written_keeping_the_
     assert not [mesh for mesh in bpy.data.meshes if mesh.name.endswith(" (cage)")]
     assert cli.execute(["--levels", "2", "--keep-cage", "-o", str(tmp_path / "kept.obj"),
                         str(cube)]) == 0
-    final, kept = ((tmp_path / name).read_text() for name in ("final.obj", "kept.obj"))
+    assert [mesh for mesh in bpy.data.meshes if mesh.name.endswith(" (cage)")]
     assert n_faces(tmp_path / "final.obj") == 96
-    strip = [line for line in final.splitlines() if not line.startswith("#")]
-    assert strip == [line for line in kept.splitlines() if not line.startswith("#")]
+    final, kept = ([line for line in (tmp_path / name).read_text().splitlines()
+                    if not line.startswith(("#", "mtllib"))]  # the comment, the file's name
+                   for name in ("final.obj", "kept.obj"))
+    assert final == kept
 
 
 def test_help_lists_every_operator_property(cli, capsys):
