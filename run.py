@@ -473,6 +473,8 @@ def compute_job(job, settings, props, reports, keep_cage=True):
     release_scratch()  # the engine's work arrays: not needed for the UV maps and the rest
     job.output = mesh_io.build_output(mesh_input, result, props.store_blend_weights,
                                       props.uv_smooth)
+    if not keep_cage and result.normals is not None:  # its data are carried: no plan to write
+        job.output.result = result = result.detached()
     job.faces_in = mesh_input.n_faces
     job.faces_out = result.n_faces
     job.blend_weights = result.blend_weights

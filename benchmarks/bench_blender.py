@@ -210,6 +210,8 @@ def one_run(addon, base, scheme, levels, timings, one_shot=False):
     t2 = time.perf_counter()
     release_scratch()  # as run.py does before building the output, and again before the writes
     output = mesh_io.build_output(mesh_input, result, False, "PRESERVE_BOUNDARIES")  # as the operator
+    if one_shot and result.normals is not None:  # as run.compute_job: no plan for the write
+        output.result = result = result.detached()
     release_scratch()
     t3 = time.perf_counter()
     mesh_io.write_mesh(obj.data, output, obj,
@@ -299,7 +301,7 @@ def first_runs(addon, scheme, mesh_name, levels, order, threads):
 def print_table(rows):
     print("\n| scheme | mesh, levels | faces out | ours (s) | redo blend | deformed | "
           "live blend | blend again | live deformed | per frame | Blender limit | uniform | apply | ours / limit | ours / uniform | ours / apply | "
-          "ns / face | peak MB one-shot, kept / output MB |")
+          "ns / face | peak MiB one-shot, kept / output MiB |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         m = r["med"]

@@ -181,6 +181,22 @@ class SubdivisionResult:
             return None
         return self.normals[self.corner_verts]
 
+    def detached(self):
+        """This result without its plan: the mesh and its normals alone, for a write.
+
+        A :meth:`one_shot` result whose UV maps and other data are carried
+        already needs its plan no more, and the write is a step that holds the
+        output mesh twice (here and in Blender): without the plan the coarser
+        levels and the maps (at 500k faces out, Catmull-Clark, 39 MB) go before
+        it.  The ``interpolate_*`` methods, :meth:`finish` and :meth:`reblend`
+        need the plan; ``corner_normals`` and the arrays do not.
+
+        Returns
+        -------
+        SubdivisionResult
+        """
+        return replace(self, plan=None, levels=[])
+
     @property
     def n_faces(self):
         """int: faces of the refined mesh."""

@@ -63,3 +63,14 @@ def test_a_one_shot_result_cannot_be_blended_anew():
     with pytest.raises(SubdivisionError, match="subdivide again"):
         once.reblend(blend_factor=0.5)
     assert once.finish() is once  # finished already
+
+
+def test_a_detached_result_keeps_the_mesh_and_normals_without_the_plan():
+    # for the write, once the UVs and other data are carried
+    p, cv, fo = read_obj("hand_lowres.obj")
+    once = subdivide(p, cv, fo, levels=2).one_shot()
+    bare = once.detached()
+    assert bare.plan is None and bare.levels == []
+    for name in ("positions", "normals", "corner_verts", "face_offsets", "edges", "corner_edges"):
+        assert getattr(bare, name) is getattr(once, name)
+    assert np.array_equal(bare.corner_normals, once.corner_normals)
