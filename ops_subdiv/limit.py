@@ -802,9 +802,9 @@ class LimitMask(stencils.TablelessMap):
             verts = limit.refined_on[0]
             smooth[verts] = False  # refined on: rows of their own
             # the weights depend on the face count n alone: a table over the counts
-            # present, row 0 zeros (the vertices that are not smooth: no SMOOTH row is in
-            # no face), and each vertex its row (int32; two float64 weights per vertex
-            # would be 8 MB at 500k faces, kept with the plan)
+            # present, row 0 zeros (for the vertices that are not smooth; every smooth
+            # vertex is in a face), and each vertex its row (int32; two float64 weights
+            # per vertex would be 8 MB at 500k faces, kept with the plan)
             counts = topo.vert_face_count
             n = np.arange(int(counts.max(initial=0)) + 1)
             vert_w, edge_w, face_w = smooth_limit_weights(np.maximum(n, 1), limit.scheme)

@@ -111,7 +111,7 @@ class SubdivisionResult:
         return self.on_limit_surface
 
     def one_shot(self):
-        """This result as a run that writes it once keeps it: nothing for a re-blend.
+        """This result as a run that writes it once needs it: nothing kept for a re-blend.
 
         A run that makes its result final (Blender's *Keep Cage* off,
         ``keep_cage=False``) writes it and lets it go, so the shading normals
