@@ -264,7 +264,7 @@ def _shown(value):
 
 def _help(spec):
     """Help text: the property's description, default and range."""
-    default = COMMAND_DEFAULT_TEXT.get(spec.name, None) or _shown(spec.default)
+    default = COMMAND_DEFAULT_TEXT.get(spec.name) or _shown(spec.default)
     text = f"{spec.description.rstrip('.')} (default: {default}"
     if spec.kind in {'INT', 'FLOAT'}:
         text += f"; {_shown(spec.minimum)} to {_shown(spec.maximum)}"

@@ -205,7 +205,7 @@ def one_run(addon, base, scheme, levels, timings, one_shot=False):
     result = subdivide(mesh_input.positions, mesh_input.corner_verts, mesh_input.face_offsets,
                        Settings(scheme=scheme, levels=levels), timings=timings,
                        defer_surface=True)
-    if one_shot:
+    if one_shot:  # as run.compute_job, rebound in this frame (the full result goes now)
         result = result.one_shot()
     t2 = time.perf_counter()
     release_scratch()  # as run.py does before building the output, and again before the writes

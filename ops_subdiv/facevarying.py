@@ -247,7 +247,7 @@ def _rough_vertices(topo, rough):
     """(V,) bool: the vertices at an end of a ``rough`` half-edge (a seam or a boundary)."""
     rough_vert = np.zeros(topo.n_verts, dtype=bool)
     rough_vert[topo.corner_verts[rough]] = True
-    rough_vert[topo.corner_verts[topo.corner_next[rough]]] = True
+    rough_vert[topo.corner_verts[_next_corners(topo, rough)]] = True
     return rough_vert
 
 
@@ -342,7 +342,7 @@ def limit_level(topo, ids, values, rough=None):
     modifier with ``use_limit_surface`` evaluates UV maps at the limit too.
 
     Block by block, without per-corner arrays: one pass over the corners
-    finds the seams and boundaries, one accumulates ``4 E + F`` (or ``E``) per
+    finds the seams and boundaries (unless ``rough`` gives them), one accumulates ``4 E + F`` (or ``E``) per
     face-varying vertex (both columns of a UV map at once, as one complex
     column), and one counts every face-varying vertex's corners.
 
