@@ -50,7 +50,7 @@ from .creases import VertexMix
 from .errors import SubdivisionError, first_indices
 from .refinement import triangle_split
 from .stencils import StencilBuilder, TablelessMap, kept
-from .topology import INDEX, both_sides
+from .topology import INDEX, LEVEL_INDEX, both_sides
 
 
 def extraordinary_weights(valence):
@@ -146,27 +146,108 @@ def _add_four_point(b, topo, rows, edges, hard, scale, corner):
 def _add_extraordinary(b, topo, rows, starts, scale):
     """The one-ring stencil of each start half-edge's origin, times ``scale``."""
     cv, nxt = topo.corner_verts, topo.corner_next
-    centre = cv[starts]
-    valence = topo.valence[centre]
-    b.add(rows, centre, 0.75 * scale)
-    cur = starts.copy()
+    valence = topo.valence[cv[starts]]
+    b.add(rows, cv[starts], 0.75 * scale)
     for k in np.unique(valence):
         sel = valence == k
         s = extraordinary_weights(k)
-        h = cur[sel]
+        fan = _fans(topo, starts[sel], k)
         for j in range(k):
-            if np.any(h < 0):
-                bad = centre[sel][h < 0]
-                raise SubdivisionError(
-                    "non-manifold mesh: the faces around vertex(es) "
-                    f"{first_indices(np.unique(bad))} do not form one fan")
-            b.add(rows[sel], cv[nxt[h]], s[j] * scale[sel])
-            h = topo.rotate(h)
-        if np.any(h != cur[sel]):
-            bad = centre[sel][h != cur[sel]]
+            b.add(rows[sel], cv[nxt[fan[:, j]]], s[j] * scale[sel])
+
+
+def _fans(topo, starts, k):
+    """The half-edges out of each start's vertex (valence ``k``), in turn from the start.
+
+    Returns
+    -------
+    (n, k) int
+        Column ``j`` is :meth:`.topology.Topology.rotate` applied ``j`` times to
+        ``starts``: the vertex's one-ring in order is ``corner_verts[corner_next[fan]]``.
+
+    Raises
+    ------
+    SubdivisionError
+        If the faces around one of the vertices do not form a single fan.
+    """
+    centre = topo.corner_verts[starts]
+    fan = np.empty((starts.size, k), dtype=INDEX)
+    h = starts
+    for j in range(k):
+        if np.any(h < 0):
             raise SubdivisionError(
                 "non-manifold mesh: the faces around vertex(es) "
-                f"{first_indices(np.unique(bad))} form more than one fan")
+                f"{first_indices(np.unique(centre[h < 0]))} do not form one fan")
+        fan[:, j] = h
+        h = topo.rotate(h)
+    if np.any(h != starts):
+        raise SubdivisionError(
+            "non-manifold mesh: the faces around vertex(es) "
+            f"{first_indices(np.unique(centre[h != starts]))} form more than one fan")
+    return fan
+
+
+class ExtraordinaryEdges:
+    """The edge points at extraordinary vertices, added onto a :class:`ButterflyMask`'s
+    columns without a table.
+
+    Every edge of an extraordinary vertex ``c`` of valence ``K`` takes 3/4 of
+    ``c`` and the weights ``s_i`` of ``c``'s one-ring from the edge's far end
+    on (the module's docstring).  The ``K`` edges of ``c`` share one ring, each
+    starting it at its own far end, so their points are the ring's values
+    times a ``K x K`` circulant matrix of the ``s_i``.  Kept per vertex: its
+    ring and its edges' rows (``2 K`` int32), where a table of its edges holds
+    ``K (K + 1)`` entries of 12 bytes or more and is built through a
+    :class:`.stencils.StencilBuilder`'s pieces (the largest arrays a Butterfly
+    run made on Spot at 94k faces).  An edge with two extraordinary ends takes
+    half of each end's stencil.  These vertices keep their number at every
+    level (the new vertices are regular), as do their edges.
+
+    Parameters
+    ----------
+    topo : Topology
+        Triangles.
+    extra : (V,) bool
+        The extraordinary vertices (:func:`_extraordinary`), none on a hard edge.
+
+    Raises
+    ------
+    SubdivisionError
+        If the faces around one of them do not form a single fan.
+    """
+
+    __slots__ = ("_groups",)
+
+    def __init__(self, topo, extra):
+        cv, v = topo.corner_verts, topo.n_verts
+        centre = np.flatnonzero(extra)
+        some_corner = np.empty(v, dtype=INDEX)
+        some_corner[cv] = np.arange(cv.size, dtype=INDEX)
+        valence = topo.valence[centre]
+        self._groups = []
+        for k in np.unique(valence).tolist():
+            c = centre[valence == k]
+            fan = _fans(topo, some_corner[c], k)
+            ring = cv[topo.corner_next[fan]].astype(LEVEL_INDEX)
+            rows = (v + topo.corner_edge[fan]).astype(LEVEL_INDEX)
+            turn = np.arange(k)
+            # [m, j]: the weight of ring vertex m in the point of edge j (ring vertex j)
+            weights = extraordinary_weights(k)[(turn[:, None] - turn[None, :]) % k]
+            self._groups.append((c.astype(LEVEL_INDEX), ring, rows, weights, extra[ring]))
+
+    def add_to(self, values, out):
+        """``out += E @ values`` on these edges' rows (``E`` their stencils), as
+        :meth:`.stencils.FewRows.add_to`."""
+        for a in range(1 if values.ndim == 1 else values.shape[1]):
+            column = values if values.ndim == 1 else values[:, a]
+            target = out if out.ndim == 1 else out[:, a]
+            for centre, ring, rows, weights, half in self._groups:
+                around = column[ring]
+                points = np.repeat(0.75 * column[centre][:, None], ring.shape[1], axis=1)
+                for m in range(ring.shape[1]):
+                    points += around[:, m:m + 1] * weights[m]
+                points[half] *= 0.5
+                np.add.at(target, rows, points)  # an edge with two such ends comes twice
 
 
 def refine(topo, edge_sharpness=None, vertex_sharpness=None, clock=NO_CLOCK):
@@ -306,12 +387,14 @@ class ButterflyMask(TablelessMap):
     A wing across a boundary edge ``(p, q)`` of triangle ``(p, q, r)`` comes
     out as ``S(p, q) - r = p + q - r``: the reflected wing of the module's
     boundary rule.  Boundary edges (the 4-point rule) and edges with an
-    extraordinary end (the one-ring stencil) are few after the first level
-    and keep a small table (:func:`level_table` of those edges only).
+    extraordinary end (the one-ring stencil) are few after the first level:
+    the boundary edges keep a small table (:func:`level_table` of those edges
+    only), and the edges at extraordinary vertices their rings
+    (:class:`ExtraordinaryEdges`).
 
     That is the map of the whole table (8 entries per regular edge point; on
-    Spot at 375k faces out, 1.17M entries, 28 MB, of which the small table
-    keeps 133k) without building it.  The values
+    Spot at 375k faces out, 1.17M entries, 28 MB, of which the edges at
+    extraordinary vertices are 133k) without building it.  The values
     agree with the table's to rounding and are the same whatever the thread
     count; the whole table is built on first read of its entries
     (:class:`.stencils.TablelessMap`).
@@ -336,7 +419,8 @@ class ButterflyMask(TablelessMap):
         extra = _extraordinary(topo, boundary, np.zeros(v, dtype=bool))
         ends = topo.edges
         special = boundary | extra[ends[:, 0]] | extra[ends[:, 1]]
-        self._set_rest(level_table(topo, edges=special))
+        # the boundary edges' 4-point rule as a small table, the extraordinary ends without
+        self._set_rest(level_table(topo, edges=boundary), ExtraordinaryEdges(topo, extra))
         self._special = np.flatnonzero(special)
         self._boundary = np.flatnonzero(boundary)
         self._ends = ends
@@ -352,25 +436,29 @@ class ButterflyMask(TablelessMap):
     def _column(self, x, out):
         v = self.n_cols
         out[:v] = x
-        pair = x[self._ends[:, 0]]
-        pair += x[self._ends[:, 1]]
+        ends = self._ends
         o0, o1 = self._across
         across = x[o0]
         across += x[o1]
         boundary = self._boundary
-        across[boundary] = pair[boundary]
+        across[boundary] = x[ends[boundary, 0]] + x[ends[boundary, 1]]
         ce = self._corner_edge
         per_face = across[ce[0::3]]
         per_face += across[ce[1::3]]
         per_face += across[ce[2::3]]
         f0, f1 = self._faces
         points = out[v:]
-        points[:] = per_face[f0]  # one work array at a time (one set per thread)
+        points[:] = per_face[f0]
         points += per_face[f1]
         del per_face
         points *= -1.0 / 16.0
-        pair *= 0.625
-        points += pair
         across *= 0.25
         points += across
-        points[self._special] = 0.0  # the small table's rows (apply adds them)
+        # each work array goes before the next is made (one set per thread): the ends'
+        # sum last, after S
+        del across
+        pair = x[ends[:, 0]]
+        pair += x[ends[:, 1]]
+        pair *= 0.625
+        points += pair
+        points[self._special] = 0.0  # the rows apply adds: the small table's, the rings'

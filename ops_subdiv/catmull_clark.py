@@ -211,9 +211,8 @@ class QuadMask(TablelessMap):
         corners = np.take(x, cv, out=scratch(cv.size), mode="clip").reshape(-1, 4)
         np.add.reduce(corners, axis=1, out=face_points)
         face_points *= 0.25
-        a, b, ring = self._vertices.ends(x)
         edge_points = out[v:v + e]
-        np.add(a, b, out=edge_points)
+        ring = self._vertices.ends(x, edge_points)
         # the vertices: their edge neighbours and face points, weighed
         faces = cv.reshape(-1, 4)
         for i in range(4):  # every face's point to its four vertices, no repeated copy

@@ -298,26 +298,32 @@ class UncreasedVertices:
         self.boundary_edges = np.flatnonzero(topo.boundary_edge)
         self._boundary = topo.edges[self.boundary_edges]
 
-    def ends(self, x):
-        """Every edge's two ends' values and every vertex's sum over its edge neighbours.
+    def ends(self, x, pair):
+        """Every edge's two ends' sum and every vertex's sum over its edge neighbours.
 
         Parameters
         ----------
         x : (V,) float
+        pair : (E,) float
+            Overwritten with the sum of ``x`` at each edge's two ends.
 
         Returns
         -------
-        a, b : (E,) float
-            ``x`` at each edge's first and second end.
         ring : (V,) float
             Per vertex, the sum of ``x`` over its edge neighbours (a new array, for
             :meth:`into` to add to and consume).
         """
+        # one end's values at a time (with bincount's int64 copy of the ends, the
+        # largest work arrays of a column, one set per thread)
         edges = self._edges
-        a, b = x[edges[:, 0]], x[edges[:, 1]]
-        ring = np.bincount(edges[:, 0], weights=b, minlength=x.size)
-        ring += np.bincount(edges[:, 1], weights=a, minlength=x.size)
-        return a, b, ring
+        far = x[edges[:, 1]]
+        ring = np.bincount(edges[:, 0], weights=far, minlength=x.size)
+        pair[:] = far
+        del far
+        near = x[edges[:, 0]]
+        ring += np.bincount(edges[:, 1], weights=near, minlength=x.size)
+        pair += near
+        return ring
 
     def into(self, x, ring, out):
         """The vertex points of ``x`` (V,) into ``out`` (V,).

@@ -163,11 +163,10 @@ class TriangleMask(TablelessMap):
 
     def _column(self, x, out):
         v = self.n_cols
-        a, b, ring = self._vertices.ends(x)
-        self._vertices.into(x, ring, out[:v])
         edge_points = out[v:]
-        np.add(a, b, out=edge_points)
-        del a, b, ring  # before the wings: a column's work arrays, one per thread
+        ring = self._vertices.ends(x, edge_points)
+        self._vertices.into(x, ring, out[:v])
+        del ring  # before the wings: a column's work arrays, one per thread
         boundary = self._vertices.boundary_edges
         mid = 0.5 * edge_points[boundary]
         edge_points *= 0.375

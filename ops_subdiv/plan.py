@@ -109,7 +109,10 @@ class Plan:
         origin = (np.arange(self.base.n_faces, dtype=LEVEL_INDEX) if c.face_origin is None
                   else c.face_origin.astype(LEVEL_INDEX))
         for level in self.levels:
-            origin = origin[level.face_parent]
+            if level.face_parent is None:  # each parent face's children in a row
+                origin = np.repeat(origin, level.topology.n_faces // max(level.parent.n_faces, 1))
+            else:
+                origin = origin[level.face_parent]
         self.face_origin = origin
         self.sharp = None
         if self.input_sharp is not None and self.input_sharp.size:

@@ -39,8 +39,10 @@ class Refinement:
     topology : Topology
         The child mesh's connectivity, derived from the parent's without
         sorting.
-    face_parent : (F',) int
-        The parent face of each child face.
+    face_parent : (F',) int or None
+        The parent face of each child face; None where every parent face's
+        children are numbered in a row, as many for each (the triangle split:
+        4 f .. 4 f + 3), which needs no array.
     split : {'TRIANGLES', 'QUADS'}
         Which split made the child.
     stencil : StencilTable, TablelessMap or None
@@ -378,7 +380,7 @@ def triangle_split(topo):
     return Refinement(
         parent=topo,
         topology=child_topo,
-        face_parent=np.repeat(np.arange(f, dtype=LEVEL_INDEX), 4),
+        face_parent=None,  # face f's children are 4 f .. 4 f + 3
         split="TRIANGLES",
         new_irregular=np.zeros(v + topo.n_edges, dtype=bool),
     )

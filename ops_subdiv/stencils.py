@@ -258,7 +258,9 @@ class TablelessMap:
     """
 
     _table = None
-    _rest = None  # FewRows: the rows the columns leave at zero (_set_rest)
+    #: what is added onto the rows the columns leave at zero (:meth:`_set_rest`): each
+    #: part has ``add_to(values, out)``, as :class:`FewRows`
+    _rest = ()
     #: True for a map whose columns hold the interpreter lock most of their time
     #: (``np.add.at``): side by side on threads they would take turns and lose, so
     #: they run one after the other in the calling thread
@@ -307,14 +309,15 @@ class TablelessMap:
         threads.run_sized(lambda k: self._column(columns[k], out[k]), range(len(columns)),
                           work, MIN_ENTRIES_PER_THREAD)
         out = out[0] if values.ndim == 1 else out.T
-        if self._rest is not None:
-            self._rest.add_to(values, out)
+        for part in self._rest:
+            part.add_to(values, out)
         return out
 
-    def _set_rest(self, table):
-        """Add ``table`` (``n_rows`` by ``n_cols``) on top of the columns in :meth:`apply`
-        (as :class:`FewRows`; None if it has no entries)."""
-        self._rest = FewRows(table) if table.nnz else None
+    def _set_rest(self, table, *parts):
+        """Add ``table`` (``n_rows`` by ``n_cols``; as :class:`FewRows`, left out if it
+        has no entries) and any other ``parts`` (each with ``add_to(values, out)``, as
+        :meth:`FewRows.add_to`) on top of the columns in :meth:`apply`."""
+        self._rest = ((FewRows(table),) if table.nnz else ()) + parts
 
     def _column(self, x, out):
         """Write the map of one column ``x`` (n_cols,) into ``out`` (n_rows,)."""

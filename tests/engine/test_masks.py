@@ -11,7 +11,7 @@ import pytest
 from meshes import (cube, icosahedron, octahedron, quad_grid, read_obj, tetrahedron,
                     triangle_grid, vertex_mask)
 from ops_subdiv import subdivide
-from ops_subdiv.butterfly import ButterflyMask
+from ops_subdiv.butterfly import ButterflyMask, ExtraordinaryEdges
 from ops_subdiv.catmull_clark import QuadMask
 from ops_subdiv.loop import TriangleMask
 from ops_subdiv.stencils import TablelessMap
@@ -214,6 +214,7 @@ def tableless_levels(mesh, scheme="CATMULL_CLARK", **settings):
     ("triangle grid", "BUTTERFLY", lambda: triangle_grid(3, 2), {}),
     ("open real triangles", "BUTTERFLY", lambda: read_obj("hand_lowres.obj"), {}),
     ("valence 4 everywhere", "BUTTERFLY", lambda: octahedron(), {}),
+    ("valence 3 everywhere", "BUTTERFLY", lambda: tetrahedron(), {}),
 ])
 def test_tableless_levels_apply_their_tables_map(name, scheme, mesh, settings):
     masks = tableless_levels(mesh(), scheme, **settings)
@@ -235,8 +236,22 @@ def test_a_tableless_maps_boundary_rows_are_a_table_of_those_rows_alone():
     mask_map = plan.levels[1].stencil
     boundary = np.flatnonzero(plan.levels[0].topology.boundary_edge)
     assert isinstance(mask_map, ButterflyMask)
-    assert np.array_equal(mask_map._rest.rows, plan.levels[0].topology.n_verts + boundary)
+    assert np.array_equal(mask_map._rest[0].rows, plan.levels[0].topology.n_verts + boundary)
     assert boundary.size < mask_map.n_rows / 4
+
+
+def test_butterfly_edges_at_extraordinary_vertices_keep_their_rings_not_table_entries():
+    # the icosahedron's 12 vertices of valence 5 keep their number at every level: each
+    # keeps its ring and its edges' rows (2 x 5 numbers), where a table of their 30 edges
+    # (both ends extraordinary at the first level) holds 2 x 6 entries per edge
+    plan = subdivide(*icosahedron(), scheme="BUTTERFLY", levels=2).plan
+    for level in plan.levels:
+        (rings,) = level.stencil._rest  # closed: no boundary table
+        assert isinstance(rings, ExtraordinaryEdges)
+        ((centres, ring, rows, weights, half),) = rings._groups
+        assert ring.shape == rows.shape == (12, 5)
+        assert np.array_equal(np.sort(centres), np.arange(12))
+        assert half.all() if level is plan.levels[0] else not half.any()
 
 
 @pytest.mark.parametrize("scheme, mesh", [("CATMULL_CLARK", quad_grid(3, 3)),

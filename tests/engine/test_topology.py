@@ -177,4 +177,6 @@ def test_every_refined_level_and_what_it_derives_is_int32(scheme):
         for name in ("corner_verts", "face_offsets", "edges", "corner_edge", "edge_corners",
                      "corner_twin", "corner_next", "corner_prev", "corner_face"):
             assert getattr(topo, name).dtype == np.int32, name
-        assert level.face_parent.dtype == np.int32
+        # the triangle split numbers a face's children in a row and keeps no array
+        assert (level.face_parent is None if level.split == "TRIANGLES"
+                else level.face_parent.dtype == np.int32)
