@@ -470,8 +470,9 @@ def compute_job(job, settings, props, reports, keep_cage=True):
         reports.append(('WARNING', messages.dropped_data_message(obj.name, dropped)))
     if not keep_cage:  # final: written once, never re-blended (RESULTS keeps only cages')
         # rebound here, so the full result goes now (a helper given it would keep this
-        # frame's reference alive through the UV maps: 124 -> 158 MB at 500k faces)
-        result = result.one_shot()
+        # frame's reference alive through the UV maps: 124 -> 158 MB at 500k faces);
+        # released, so its float64 arrays go before the float32 ones are made
+        result = result.one_shot(release=True)
     release_scratch()  # the engine's work arrays: not needed for the UV maps and the rest
     job.output = mesh_io.build_output(mesh_input, result, props.store_blend_weights,
                                       props.uv_smooth)

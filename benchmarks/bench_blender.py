@@ -206,7 +206,7 @@ def one_run(addon, base, scheme, levels, timings, one_shot=False):
                        Settings(scheme=scheme, levels=levels), timings=timings,
                        defer_surface=True)
     if one_shot:  # as run.compute_job, rebound in this frame (the full result goes now)
-        result = result.one_shot()
+        result = result.one_shot(release=True)
     t2 = time.perf_counter()
     release_scratch()  # as run.py does before building the output, and again before the writes
     output = mesh_io.build_output(mesh_input, result, False, "PRESERVE_BOUNDARIES")  # as the operator

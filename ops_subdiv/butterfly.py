@@ -436,29 +436,27 @@ class ButterflyMask(TablelessMap):
     def _column(self, x, out):
         v = self.n_cols
         out[:v] = x
+        # the edge points are summed in place, one work array of one edge or face value
+        # each at a time (one set per thread): first S, then its sum T over each face
+        points = out[v:]
         ends = self._ends
         o0, o1 = self._across
-        across = x[o0]
-        across += x[o1]
+        points[:] = x[o0]
+        points += x[o1]
         boundary = self._boundary
-        across[boundary] = x[ends[boundary, 0]] + x[ends[boundary, 1]]
+        points[boundary] = x[ends[boundary, 0]] + x[ends[boundary, 1]]
         ce = self._corner_edge
-        per_face = across[ce[0::3]]
-        per_face += across[ce[1::3]]
-        per_face += across[ce[2::3]]
-        f0, f1 = self._faces
-        points = out[v:]
-        points[:] = per_face[f0]
-        points += per_face[f1]
+        per_face = points[ce[0::3]]
+        per_face += points[ce[1::3]]
+        per_face += points[ce[2::3]]
+        per_face *= 1.0 / 16.0
+        points *= 0.25
+        for faces in self._faces:
+            points -= per_face[faces]
         del per_face
-        points *= -1.0 / 16.0
-        across *= 0.25
-        points += across
-        # each work array goes before the next is made (one set per thread): the ends'
-        # sum last, after S
-        del across
-        pair = x[ends[:, 0]]
-        pair += x[ends[:, 1]]
-        pair *= 0.625
-        points += pair
+        for end in (ends[:, 0], ends[:, 1]):
+            near = x[end]
+            near *= 0.625
+            points += near
+            del near
         points[self._special] = 0.0  # the rows apply adds: the small table's, the rings'

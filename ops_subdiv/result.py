@@ -110,7 +110,7 @@ class SubdivisionResult:
         (:meth:`finish`) are not needed."""
         return self.on_limit_surface
 
-    def one_shot(self):
+    def one_shot(self, release=False):
         """This result as a run that writes it once needs it: nothing kept for a re-blend.
 
         A run that makes its result final (Blender's *Keep Cage* off,
@@ -127,6 +127,17 @@ class SubdivisionResult:
         a blend other than the default's, off the limit surface) the result
         is returned as it is.
 
+        Parameters
+        ----------
+        release : bool
+            The caller lets this result go: it rebinds its name to the result
+            returned and holds no other reference to this one or its arrays.
+            This result's arrays are then dropped from it before the float32
+            ones are made, so the float64 and float32 copies and the refined
+            positions are not all held at once (Loop at 94k faces out: 14.3 ->
+            13.7 MiB, the run's peak).  This result is left without positions
+            or normals.
+
         Returns
         -------
         SubdivisionResult
@@ -138,11 +149,18 @@ class SubdivisionResult:
             return self
         done = self if self.normals is not None else self.finish()
         split = done.split_corner_normals
-        return replace(
-            done, positions=_single(done.positions), normals=_single(done.normals),
-            split_corner_normals=None if split is None else _single(split),
-            subdivided_normals=None, _surface=None, _surface_lazy=False,
-            refined_positions=None)
+        final = replace(done, subdivided_normals=None, _surface=None, _surface_lazy=False,
+                        refined_positions=None, split_corner_normals=None)
+        if release:  # the arrays held by these alone go now (done may be self)
+            for r in (self, done):
+                r.positions = r.normals = r.subdivided_normals = r._surface = None
+                r.refined_positions = r.split_corner_normals = None
+            del done
+        final.positions = _single(final.positions)  # each float64 array goes as it is replaced
+        final.normals = _single(final.normals)
+        if split is not None:
+            final.split_corner_normals = _single(split)
+        return final
 
     @property
     def surface_normals(self):

@@ -48,6 +48,23 @@ def test_a_one_shot_result_carries_uvs_and_vertex_data_as_the_kept_one():
                           kept.interpolate_vertices(weights, "SUBDIVISION"))
 
 
+@pytest.mark.parametrize("settings", [{}, {"blend_factor": 0.5}])
+def test_a_released_one_shot_result_is_the_same_and_the_given_one_lets_its_arrays_go(settings):
+    # release=True (the operator's Keep Cage off) drops the given result's float64 arrays
+    # before the float32 ones are made; what it returns is what one_shot() returns
+    p, cv, fo = read_obj("hand_lowres.obj")
+    kept = subdivide(p, cv, fo, levels=2, defer_surface=True, **settings)
+    given = subdivide(p, cv, fo, levels=2, defer_surface=True, **settings)
+    once = given.one_shot(release=True)
+    expected = kept.one_shot()
+    assert np.array_equal(once.positions, expected.positions)
+    assert np.array_equal(once.normals, expected.normals)
+    assert once.positions.dtype == once.normals.dtype == np.float32
+    assert given.positions is None and given.normals is None
+    assert given.refined_positions is None and given.subdivided_normals is None
+    assert kept.positions.dtype == np.float64  # without release, the given one stays whole
+
+
 def test_a_one_shot_result_whose_surface_normals_are_the_callers_waits_for_them():
     # off the limit surface, a blend other than the default's takes the caller's (Blender's)
     # normals of the written mesh: nothing can be finished before the write
