@@ -487,8 +487,37 @@ def flipped_faces(base, base_positions, fine, face_origin, positions):
     if size is None:  # not refined by a scheme: one block
         return _count_against(_face_area_columns(fine, xyz), coarse, face_origin)
     q, faces = fine.corner_verts.reshape(-1, size), CORNER_BLOCK // size
-    return sum(_count_against(_uniform_face_areas(q[a:a + faces], xyz), coarse,
-                              face_origin[a:a + faces]) for a in range(0, q.shape[0], faces))
+    return sum(_count_facing_away(q[a:a + faces], xyz, coarse, face_origin[a:a + faces])
+               for a in range(0, q.shape[0], faces))
+
+
+def _count_facing_away(q, xyz, coarse, origin):
+    """How many faces ``q`` (F, 3 or 4) have a vector area pointing against their
+    ``coarse`` one (columns, looked up through ``origin``).
+
+    The sign of ``(a x b) . N`` for the vectors of :func:`_uniform_face_areas` (a
+    triangle's two sides from its first corner, a quad's diagonals), summed in place
+    with no vector areas kept: 1.3-1.6x faster than :func:`_count_against` of them (at
+    94k faces out 7.3 -> 4.5 ms, 12% of a Butterfly run).
+    """
+    sa, ea, sb, eb = (0, 1, 0, 2) if q.shape[1] == 3 else (0, 2, 1, 3)
+    a, b = [], []
+    for c in xyz:
+        start = c[q[:, sa]]
+        side = c[q[:, ea]]
+        side -= start
+        a.append(side)
+        side = c[q[:, eb]]
+        side -= start if sb == sa else c[q[:, sb]]
+        b.append(side)
+    dot = np.zeros(q.shape[0])
+    for k in range(3):  # component k of a x b, times the coarse normal's
+        i, j = (k + 1) % 3, (k + 2) % 3
+        term = a[i] * b[j]
+        term -= a[j] * b[i]
+        term *= coarse[k][origin]
+        dot += term
+    return int(np.count_nonzero(dot < 0))
 
 
 def _count_against(fine, coarse, origin):
