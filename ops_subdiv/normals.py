@@ -80,7 +80,8 @@ def _face_area_columns(topo, xyz):
     """
     size = uniform_face_size(topo)
     if size is not None:
-        return _uniform_face_areas(topo.corner_verts.reshape(-1, size), xyz)
+        return tuple(0.5 * c for c in _cross(*_face_sides(topo.corner_verts.reshape(-1, size),
+                                                          xyz)))
     starts, cf, sizes = topo.face_offsets[:-1], topo.corner_face, topo.face_sizes
     rel = tuple(c[topo.corner_verts] for c in xyz)
     rel = tuple(c - (np.add.reduceat(c, starts) / sizes)[cf] for c in rel)
@@ -88,14 +89,22 @@ def _face_area_columns(topo, xyz):
     return tuple(0.5 * np.add.reduceat(c, starts) for c in _cross(rel, nxt))
 
 
-def _uniform_face_areas(q, xyz):
-    """:func:`_face_area_columns` of faces that all have 3 or 4 corners, ``q`` (F, 3 or 4)
-    their vertices."""
-    if q.shape[1] == 3:
-        a = _cross(_diff(xyz, q[:, 1], q[:, 0]), _diff(xyz, q[:, 2], q[:, 0]))
-    else:
-        a = _cross(_diff(xyz, q[:, 2], q[:, 0]), _diff(xyz, q[:, 3], q[:, 1]))
-    return tuple(0.5 * c for c in a)
+def _face_sides(q, xyz):
+    """The two vectors whose cross product is twice the vector area of each face ``q``
+    (F, 3 or 4): a triangle's sides ``p1 - p0`` and ``p2 - p0``, a quad's diagonals
+    ``p2 - p0`` and ``p3 - p1``; as columns, made in place (a triangle's ``p0`` gathered
+    once)."""
+    sa, ea, sb, eb = (0, 1, 0, 2) if q.shape[1] == 3 else (0, 2, 1, 3)
+    a, b = [], []
+    for c in xyz:
+        start = c[q[:, sa]]
+        side = c[q[:, ea]]
+        side -= start
+        a.append(side)
+        side = c[q[:, eb]]
+        side -= start if sb == sa else c[q[:, sb]]
+        b.append(side)
+    return a, b
 
 
 def _triangle_edges(topo, xyz):
@@ -487,37 +496,9 @@ def flipped_faces(base, base_positions, fine, face_origin, positions):
     if size is None:  # not refined by a scheme: one block
         return _count_against(_face_area_columns(fine, xyz), coarse, face_origin)
     q, faces = fine.corner_verts.reshape(-1, size), CORNER_BLOCK // size
-    return sum(_count_facing_away(q[a:a + faces], xyz, coarse, face_origin[a:a + faces])
-               for a in range(0, q.shape[0], faces))
-
-
-def _count_facing_away(q, xyz, coarse, origin):
-    """How many faces ``q`` (F, 3 or 4) have a vector area pointing against their
-    ``coarse`` one (columns, looked up through ``origin``).
-
-    The sign of ``(a x b) . N`` for the vectors of :func:`_uniform_face_areas` (a
-    triangle's two sides from its first corner, a quad's diagonals), summed in place
-    with no vector areas kept: 1.3-1.6x faster than :func:`_count_against` of them (at
-    94k faces out 7.3 -> 4.5 ms, 12% of a Butterfly run).
-    """
-    sa, ea, sb, eb = (0, 1, 0, 2) if q.shape[1] == 3 else (0, 2, 1, 3)
-    a, b = [], []
-    for c in xyz:
-        start = c[q[:, sa]]
-        side = c[q[:, ea]]
-        side -= start
-        a.append(side)
-        side = c[q[:, eb]]
-        side -= start if sb == sa else c[q[:, sb]]
-        b.append(side)
-    dot = np.zeros(q.shape[0])
-    for k in range(3):  # component k of a x b, times the coarse normal's
-        i, j = (k + 1) % 3, (k + 2) % 3
-        term = a[i] * b[j]
-        term -= a[j] * b[i]
-        term *= coarse[k][origin]
-        dot += term
-    return int(np.count_nonzero(dot < 0))
+    # twice the vector areas (the sign is all that counts), of one block at a time
+    return sum(_count_against(_cross(*_face_sides(q[a:a + faces], xyz)), coarse,
+                              face_origin[a:a + faces]) for a in range(0, q.shape[0], faces))
 
 
 def _count_against(fine, coarse, origin):
