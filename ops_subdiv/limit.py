@@ -812,7 +812,15 @@ class LimitMask(stencils.TablelessMap):
             # vertex on (4 x next corner + opposite corner); Loop's on the next corner
             ring_w = face_w if size == 4 else edge_w
             vert_w[0] = ring_w[0] = 0.0
-            self._ring = (vert_w, ring_w, np.where(smooth, counts, 0).astype(COUNT))
+            row = np.where(smooth, counts, 0).astype(COUNT)
+            # most rows share one face count (4 on a refined quad mesh, 6 on triangles):
+            # those are weighed by two numbers, the others (few: extraordinary, boundary,
+            # creased) by their rows; at 2M faces the per-row weights took 19 ms a column
+            # against 4 (each product is the same)
+            common = int(np.bincount(row).argmax()) if row.size else 0
+            odd = np.flatnonzero(row != common).astype(INDEX)
+            self._ring = (vert_w, ring_w, row, common,
+                          odd if odd.size <= row.size // 4 else None)
             self._face_size = size
             self._set_rest(with_refined_rows(
                 limit_position_table(topo, limit.scheme, limit.rule, limit.sharp, smooth=False),
@@ -842,7 +850,7 @@ class LimitMask(stencils.TablelessMap):
         # per face, every corner's ring value from its face's corners (Catmull-Clark: 4 x
         # the next corner + the opposite corner; Loop: the next one), made in place of the
         # gathered corners (one small work array a thread), then added per vertex
-        vert_w, ring_w, row = self._ring
+        vert_w, ring_w, row, common, odd = self._ring
         cv = self._corner_verts
         sums = np.zeros(self.n_rows)
         block = stencils.CORNER_BLOCK  # whole faces; the block's work array stays in the cache
@@ -851,8 +859,17 @@ class LimitMask(stencils.TablelessMap):
             ring = np.take(x, corners, out=stencils.scratch(corners.size), mode="clip")
             _ring_in_faces(ring, self._face_size)
             np.add.at(sums, corners, ring)  # in the corners' order, as bincount adds
-        np.multiply(sums, ring_w[row], out=out)  # indexing: take would copy the int32 rows
-        out += vert_w[row] * x
+        if odd is None:  # many face counts: each row its weights
+            np.multiply(sums, ring_w[row], out=out)  # indexing: take would copy the int32 rows
+            out += vert_w[row] * x
+            return
+        np.multiply(sums, ring_w[common], out=out)
+        for a in range(0, x.size, block):  # the own term through a work array in the cache
+            own = np.multiply(x[a:a + block], vert_w[common],
+                              out=stencils.scratch(min(block, x.size - a)))
+            out[a:a + block] += own
+        at = row[odd]
+        out[odd] = sums[odd] * ring_w[at] + x[odd] * vert_w[at]
 
 
 def _ring_in_faces(at, size):

@@ -535,16 +535,24 @@ def test_smooth_tangent_weights_of_a_large_mesh_follow_the_documented_formula():
 
 @pytest.mark.parametrize("scheme, mesh", [("CATMULL_CLARK", quad_grid(5, 4)),
                                           ("LOOP", triangle_grid(4, 4))])
-def test_the_limit_mask_without_a_table_gives_its_table_s_values(scheme, mesh):
+@pytest.mark.parametrize("levels, few_odd", [(1, False), (3, True)])
+def test_the_limit_mask_without_a_table_gives_its_table_s_values(scheme, mesh, levels,
+                                                                   few_odd):
     # boundary creases, corners, semi-sharp creases refined on and smooth vertices of
-    # several face counts: the mask's per-corner sums equal its whole table's rows
+    # several face counts: the mask's per-corner sums equal its whole table's rows, both
+    # where many rows have their own weights (one level) and where most rows share one
+    # face count and a few are weighed apart (three levels)
     p, cv, fo = mesh
     p = np.array(p, dtype=float)
     p[:, 2] = np.sin(p[:, 0]) * np.cos(0.7 * p[:, 1])
     creases, _ = crease_input(p, cv, fo, 3, [2.5, 1.25, 10.0], corner_every=11)
-    r = subdivide(p, cv, fo, scheme=scheme, levels=1, creases=creases)
+    r = subdivide(p, cv, fo, scheme=scheme, levels=levels, creases=creases)
     mask = r.plan.limit_stencils().position
     assert mask._table is None and mask._ring is not None
+    odd = mask._ring[4]
+    assert (odd is not None) == few_odd
+    if few_odd:
+        assert 0 < odd.size < mask.n_rows // 4
     rules = set(np.unique(r.plan.limit_stencils().rule).tolist())
     assert rules == {0, 1, 2} and r.plan.limit_stencils().refined_on[0].size > 0
     q = r.refined_positions
