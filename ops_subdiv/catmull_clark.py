@@ -209,7 +209,11 @@ class QuadMask(TablelessMap):
         e = f0.size
         face_points = out[v + e:]
         corners = np.take(x, cv, out=scratch(cv.size), mode="clip").reshape(-1, 4)
-        np.add.reduce(corners, axis=1, out=face_points)
+        # three adds of strided columns: np.add.reduce along rows of 4 takes 3.5x as long
+        # (8.1 against 2.3 ms for 504k faces), for the same sums in the same order
+        np.add(corners[:, 0], corners[:, 1], out=face_points)
+        face_points += corners[:, 2]
+        face_points += corners[:, 3]
         face_points *= 0.25
         edge_points = out[v:v + e]
         ring = self._vertices.ends(x, edge_points)
