@@ -376,9 +376,15 @@ def limit_level(topo, ids, values, rough=None):
     np.add.at(count, ids, COUNT(1))
     if pair:
         sums = [sums[0].real, sums[0].imag]
+    # seams, boundaries and unused slots keep their values: weighed as a count of 0,
+    # 1 x itself + 0 x its ring (a gather and a scatter of their rows took 41 ms at 2M
+    # faces), which is exact where the ring's sum is finite
+    count[ids[rough]] = 0
+    count[ids[_next_corners(topo, rough, m)]] = 0
+    finite = bool(np.isfinite(values).all())
     # the weights per corner count (valence), from tables over the counts present
     n = np.arange(int(count.max(initial=0)) + 1, dtype=np.float64)
-    n[0] = 1.0  # ids no corner has (unused slots): any finite weight, restored below
+    n[0] = 1.0  # ids that keep their values: any finite weight, replaced below
     if m == 4:
         ring_w = 1.0 / (n * (n + 5.0))
         own_w = n / (n + 5.0)
@@ -386,6 +392,7 @@ def limit_level(topo, ids, values, rough=None):
         ring_w = 1.0 / (n + 3.0 / (8.0 * loop_beta(n)))
         ring_w[6:7] = 1.0 / 12.0
         own_w = 1.0 - n * ring_w
+    own_w[0], ring_w[0] = 1.0, 0.0
     out = np.empty_like(values)
     term = np.empty(min(_BLOCK, n_ids))
     for a in range(0, n_ids, _BLOCK):
@@ -398,12 +405,9 @@ def limit_level(topo, ids, values, rough=None):
             limit *= own
             limit += np.multiply(ring, sums[k][a:b], out=term[:b - a])
         out[a:b] = block
-    # seams, boundaries and unused slots keep their values
-    inner = count > 0
-    inner[ids[rough]] = False
-    inner[ids[_next_corners(topo, rough, m)]] = False
-    keep = np.flatnonzero(~inner)
-    out[keep] = values[keep]
+    if not finite:  # a NaN or infinity in a ring would reach the values that keep theirs
+        keep = np.flatnonzero(count == 0)
+        out[keep] = values[keep]
     return out
 
 

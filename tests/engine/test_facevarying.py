@@ -7,8 +7,8 @@ import pytest
 
 from meshes import quad_grid, read_obj, triangle_grid
 from ops_subdiv import Plan, Settings
-from ops_subdiv.facevarying import (_rough_half_edges, fvar_ids, smooth_level,
-                                    smooth_level_triangles)
+from ops_subdiv.facevarying import (_next_corners, _rough_half_edges, fvar_ids, limit_level,
+                                    smooth_level, smooth_level_triangles)
 
 
 def seamed_uvs(p, cv, fo):
@@ -56,3 +56,43 @@ def test_face_varying_ids_are_int32_at_every_level(scheme):
         ids, values, rough = step(topo, ids, values, rough)
         topo = level.topology
         assert ids.dtype == np.int32
+
+
+def finest_level(scheme, mesh, levels=2):
+    """The finest level's topology, face-varying ids, values and seams of seamed UVs."""
+    p, cv, fo = mesh
+    plan = Plan(p.shape[0], cv, fo, Settings(scheme=scheme, levels=levels))
+    topo = plan.base
+    v = plan.per_corner(seamed_uvs(p, cv, fo))
+    ids, first = fvar_ids(topo.corner_verts, v)
+    values, rough = v[first], None
+    for level in plan.levels:
+        step = smooth_level if level.split == "QUADS" else smooth_level_triangles
+        ids, values, rough = step(topo, ids, values, rough)
+        topo = level.topology
+    return topo, ids, values, rough
+
+
+@pytest.mark.parametrize("scheme, mesh", [("CATMULL_CLARK", quad_grid(4, 3)),
+                                          ("LOOP", triangle_grid(4, 3))])
+@pytest.mark.parametrize("poisoned", [False, True])
+def test_seam_and_boundary_values_keep_theirs_at_the_limit(scheme, mesh, poisoned):
+    # the values at an end of a seam or boundary half-edge are their own limit; with
+    # every other value NaN (a broken file's UVs), the NaN reaches their rings' sums but
+    # not them
+    topo, ids, values, rough = finest_level(scheme, mesh)
+    kept = np.zeros(values.shape[0], dtype=bool)
+    kept[ids[rough]] = kept[ids[_next_corners(topo, rough)]] = True
+    used = np.zeros(values.shape[0], dtype=bool)
+    used[ids] = True
+    moved = used & ~kept
+    assert kept.any() and moved.any()
+    values = values ** 2  # not linear: the limit of a linear map inside an island is itself
+    if poisoned:
+        values[moved] = np.nan
+    out = limit_level(topo, ids, values, rough)
+    assert np.array_equal(out[kept], values[kept])
+    if poisoned:
+        assert np.isnan(out[moved]).all()
+    else:
+        assert not np.allclose(out[moved], values[moved])
