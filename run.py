@@ -26,7 +26,7 @@ import numpy as np
 from . import attributes, cage, compat, deform, mesh_io, messages, preferences, visualize
 from .cache import ResultCache, content_digest, result_key, topology_key
 from .names import DEFORM_SETTING_NAMES, RESERVED_NAMES, SETTING_NAMES
-from .ops_subdiv import SCHEMES, Settings, SubdivisionError, subdivide
+from .ops_subdiv import SCHEMES, Settings, SubdivisionError, subdivide, threads
 from .ops_subdiv.sharp import faceted_warning
 from .ops_subdiv.stencils import release_scratch
 
@@ -583,23 +583,44 @@ def settings_signature(props):
     return content_digest(tuple((name, getattr(props, name)) for name in names))
 
 
-def written_digest(job, owner, keep, props):
+def start_geometry_digest(job, owner, keep):
+    """Begin hashing the positions and faces about to be written, on a pool thread
+    (:func:`threads.start`: hashlib lets go of the interpreter lock, so the hash runs
+    while Blender takes the arrays; 56 MB at 2M faces).
+
+    Returns
+    -------
+    concurrent.futures.Future or None
+        Of :func:`cage.mesh_digest` of the output; None where :func:`written_digest`
+        keeps the stored one (a reblend).
+    """
+    stored = cage.split_digest(owner.subdivision_shading.result_digest)
+    if stored is not None and keep == 'DATA':
+        return None
+    # made here, once, not by two threads at a time (cached properties)
+    positions, corner_verts = job.output.positions, job.output.corner_verts
+    return threads.start(lambda: cage.mesh_digest(positions, corner_verts))
+
+
+def written_digest(job, owner, keep, props, geometry_hash=None):
     """The ``result_digest`` of a mesh just written (:func:`cage.compose_digest`).
 
     Hashing a large mesh takes time, so what is known is not read back: a
     reblend (``keep == 'DATA'``) wrote only the normals and blend weights, and a
     write of the same carried data (``job.carried``) over data that was checked
     against the stored digest wrote that data again; the positions and faces are
-    hashed from the arrays just written.
+    hashed from the arrays just written (``geometry_hash``, begun by
+    :func:`start_geometry_digest`, or here).
     """
     stored = cage.split_digest(owner.subdivision_shading.result_digest)
     mesh = job.mesh
     if stored is not None and keep == 'DATA':
         geometry = stored["geometry"]
     else:
-        geometry = content_digest((
-            cage.mesh_digest(job.output.positions, job.output.corner_verts), len(mesh.vertices),
-            len(mesh.edges), len(mesh.polygons), len(mesh.loops)))
+        mesh_hash = (geometry_hash.result() if geometry_hash is not None
+                     else cage.mesh_digest(job.output.positions, job.output.corner_verts))
+        geometry = content_digest((mesh_hash, len(mesh.vertices), len(mesh.edges),
+                                   len(mesh.polygons), len(mesh.loops)))
     if stored is not None and (keep == 'DATA' or (job.verified
                                                   and stored["carried"] == job.carried)):
         data, weights = stored["data"], stored["weights"]
@@ -741,6 +762,7 @@ def write_job(job, props, keep_cage=True):
     if keep_cage and new_cage is None:
         new_cage = cage.make_cage(job.mesh)
     keep = reusable(job)
+    geometry_hash = start_geometry_digest(job, owner, keep) if keep_cage else None
     mesh_io.write_mesh(job.mesh, job.output, owner, final_normals, keep)
     visualize.write_after_run(job.mesh, props.visualize, job.blend_weights)
     with suspend_live():
@@ -749,7 +771,8 @@ def write_job(job, props, keep_cage=True):
                 copy_settings(props, obj.subdivision_shading)
         if keep_cage:  # the cage is the mesh's: every user of it gets it
             cage.remember(cage.sharing_objects(job.mesh, (None, job.cage)), new_cage,
-                          written_digest(job, owner, keep, props), job.signature)
+                          written_digest(job, owner, keep, props, geometry_hash),
+                          job.signature)
         elif job.cage is not None:  # every user of the mesh, as when it was made
             cage.release(job.cage, cage.sharing_objects(job.mesh, (job.cage,)))
 

@@ -17,7 +17,7 @@ nothing can deadlock.
 
 import os
 import threading
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 
 _lock = threading.Lock()
 _state = {"max": None, "pool": None, "size": 0}
@@ -202,6 +202,29 @@ def run_sized(fn, items, work, grain):
     return run(fn, items)
 
 
+def start(fn):
+    """Begin ``fn()`` on the pool and return at once, for work the caller collects later
+    (e.g. a hash of arrays, computed while the calling thread writes them: hashlib lets
+    go of the interpreter lock).  ``fn`` must not touch what the caller changes meanwhile,
+    nor call Blender.
+
+    With :func:`max_threads` of 1, or from inside a pool thread, ``fn`` runs here and now.
+
+    Returns
+    -------
+    concurrent.futures.Future
+        Its ``result()`` waits for ``fn`` and gives its value, or raises what it raised.
+    """
+    if max_threads() == 1 or in_pool_thread():
+        done = Future()
+        try:
+            done.set_result(fn())
+        except BaseException as e:  # noqa: BLE001 - raised by result(), as the pool's are
+            done.set_exception(e)
+        return done
+    return pool().submit(fn)
+
+
 def run_blocks(fn, bounds):
     """``fn(start, stop)`` for every block ``bounds[i]:bounds[i + 1]``, side by side.
 
@@ -233,4 +256,4 @@ def even_bounds(n, parts):
 
 
 __all__ = ["max_threads", "set_max_threads", "cpu_count", "pool", "run", "run_sized", "run_blocks",
-           "threads_for", "blocks_for", "even_bounds", "in_pool_thread"]
+           "start", "threads_for", "blocks_for", "even_bounds", "in_pool_thread"]

@@ -385,6 +385,27 @@ def test_run_sized_keeps_work_below_the_grain_in_the_calling_thread():
     assert threads.run_sized(lambda k: k * k, range(4), 10_000, 100) == [0, 1, 4, 9]
 
 
+def test_started_work_runs_on_a_pool_thread_and_gives_its_value():
+    threads.set_max_threads(2)
+    job = threads.start(lambda: (threads.in_pool_thread(), 6 * 7))
+    assert job.result(timeout=10) == (True, 42)
+
+
+def test_started_work_with_one_thread_runs_at_once_in_the_caller():
+    threads.set_max_threads(1)
+    main = threading.get_ident()
+    job = threads.start(lambda: threading.get_ident())
+    assert job.done() and job.result() == main
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_an_error_in_started_work_is_raised_by_its_result(n):
+    threads.set_max_threads(n)
+    job = threads.start(lambda: {}["missing"])
+    with pytest.raises(KeyError):
+        job.result(timeout=10)
+
+
 def test_run_blocks_covers_every_block():
     threads.set_max_threads(2)
     assert threads.run_blocks(lambda a, b: (a, b), [0, 3, 3, 10]) == [(0, 3), (3, 3), (3, 10)]
