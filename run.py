@@ -27,6 +27,7 @@ from . import attributes, cage, compat, deform, mesh_io, messages, preferences, 
 from .cache import ResultCache, content_digest, result_key, topology_key
 from .names import DEFORM_SETTING_NAMES, RESERVED_NAMES, SETTING_NAMES
 from .ops_subdiv import SCHEMES, Settings, SubdivisionError, subdivide, threads
+from .ops_subdiv.pages import pages_for
 from .ops_subdiv.sharp import faceted_warning
 from .ops_subdiv.stencils import release_scratch
 
@@ -81,6 +82,7 @@ class MeshJob:
     verified: bool = False  # the mesh's data was checked against the stored digest
     settings: object = None  # the engine settings of its run, 'AUTO' resolved (compute_job)
     follows: bool = False  # it follows its deformation (deform.follows; compute_job)
+    corners_out: int = 0  # its output's face corners, foreseen (compute_all)
 
     @property
     def source(self):
@@ -539,7 +541,11 @@ def compute_all(objects, props, reports, limit=preferences.DEFAULT_MAX_FACES, pr
     if progress is not None:
         progress.begin(2 * len(jobs))
     for step, job in enumerate(jobs, start=1):
-        compute_job(job, settings, props, reports, keep_cage)
+        source = job.source
+        job.corners_out = SCHEMES[settings.scheme].corners_after(
+            len(source.polygons), len(source.loops), settings.levels)
+        with pages_for(job.corners_out):  # huge pages off for the largest (ops_subdiv.pages)
+            compute_job(job, settings, props, reports, keep_cage)
         note_context(job, settings, reports)
         if progress is not None:
             progress.update(step)
@@ -722,7 +728,8 @@ def write_all(jobs, props, keep_cage, progress):
         for step, job in enumerate(jobs, start=len(jobs) + 1):
             if not job.unchanged and job.keep != 'DATA':
                 backups.append(back_up(job))
-            returned += write_job(job, props, keep_cage) or []
+            with pages_for(job.corners_out):
+                returned += write_job(job, props, keep_cage) or []
             progress.update(step)
     except Exception as error:  # whatever failed: nothing of the run stays written
         roll_back(backups, meshes_before | {b.copy.as_pointer() for b in backups})

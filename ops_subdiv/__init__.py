@@ -14,7 +14,7 @@ Entry point::
 
 Modules, each importing only those listed before it (and :mod:`.errors`,
 :mod:`.clock`, :mod:`.threads`, the shared thread pool: ``threads.set_max_threads``
-caps it): :mod:`.topology` (connectivity from flat arrays),
+caps it, and :mod:`.pages`, numpy's huge-page advice off for the largest runs): :mod:`.topology` (connectivity from flat arrays),
 :mod:`.cleanup` (any polygon soup checked as Blender takes it, with warnings),
 :mod:`.stencils` (the sparse linear maps), :mod:`.refinement` (child
 connectivity), :mod:`.creases` (semi-sharp crease rules), :mod:`.loop`,

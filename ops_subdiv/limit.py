@@ -62,7 +62,7 @@ LIMIT_SCHEMES = ("LOOP", "CATMULL_CLARK")
 def finest_face_size(scheme):
     """int: the size of every face a level of ``scheme`` refines to (3 for the
     schemes of triangles, 4 for Catmull-Clark's quads)."""
-    return 3 if SCHEMES[scheme].needs_triangles else 4
+    return SCHEMES[scheme].refined_face_size
 
 
 def finest_sharpness(levels):

@@ -35,8 +35,10 @@ from .clock import Clock
 from .errors import SubdivisionError, first_indices
 from .normals import (flipped_faces, flipped_warning, linear_average, normal_warnings,
                       normalize, opposed_rows, spherical_average, vertex_normals_checked)
+from .pages import pages_for
 from .plan import Plan, as_vertex_values, carry_blend_weights
 from .result import SubdivisionResult
+from .schemes import SCHEMES
 from .settings import Settings
 
 
@@ -107,15 +109,17 @@ def subdivide(positions, corner_verts, face_offsets, settings=None, *,
     elif overrides:
         settings = replace(settings, **overrides)
     p = _as_positions(positions)
-    if plan is None or not plan.fits(settings, corner_verts, face_offsets, sharp_edges, creases):
-        start = time.perf_counter()
-        plan = Plan(p.shape[0], corner_verts, face_offsets, settings, sharp_edges, creases,
-                    timings)
-        if timings is not None:
-            timings["plan"] = timings.get("plan", 0.0) + time.perf_counter() - start
-    return evaluate(plan, p, settings, base_normals=base_normals,
-                    base_corner_normals=base_corner_normals, blend_weights=blend_weights,
-                    timings=timings, defer_surface=defer_surface)
+    with pages_for(_corners_after(settings, corner_verts, face_offsets)):  # (pages.py)
+        if plan is None or not plan.fits(settings, corner_verts, face_offsets, sharp_edges,
+                                         creases):
+            start = time.perf_counter()
+            plan = Plan(p.shape[0], corner_verts, face_offsets, settings, sharp_edges, creases,
+                        timings)
+            if timings is not None:
+                timings["plan"] = timings.get("plan", 0.0) + time.perf_counter() - start
+        return evaluate(plan, p, settings, base_normals=base_normals,
+                        base_corner_normals=base_corner_normals, blend_weights=blend_weights,
+                        timings=timings, defer_surface=defer_surface)
 
 
 def evaluate(plan, positions, settings, *, base_normals=None, base_corner_normals=None,
@@ -220,6 +224,16 @@ def evaluate(plan, positions, settings, *, base_normals=None, base_corner_normal
         return result
     with clock("surface"):
         return result.finish()
+
+
+def _corners_after(settings, corner_verts, face_offsets):
+    """The output's corner count, foreseen (:meth:`.Scheme.corners_after`); 0 for input
+    that is no sequence (:class:`.Plan` says what is wrong with it)."""
+    try:
+        return SCHEMES[settings.scheme].corners_after(len(face_offsets) - 1, len(corner_verts),
+                                                      settings.levels)
+    except TypeError:
+        return 0
 
 
 def _corner_normals_per_vertex(plan, corner_normals):

@@ -15,6 +15,7 @@ import numpy as np
 from .errors import SubdivisionError
 from .facevarying import UV_SMOOTH, smooth_corners
 from .normals import normal_warnings, normalize, vertex_normals_checked
+from .pages import pages_for
 from .plan import Plan, carry_blend_weights
 from .settings import Settings
 
@@ -250,12 +251,13 @@ class SubdivisionResult:
         cache = self.plan.corner_cache  # corner data depends on the faces only, not positions
         if key in cache:  # a redo, or a deformed cage with the same UVs
             return cache[key]
-        if uv_smooth == "PRESERVE_BOUNDARIES" and self.settings.scheme != "BUTTERFLY":
-            out = smooth_corners(self.plan, values, single=True, limit=limit)
-        else:
-            out = self.plan.per_corner(values)
-            for level in self.levels:
-                out = level.carry_corners(out)
+        with pages_for(self.corner_verts.size):  # huge pages off for the largest (pages.py)
+            if uv_smooth == "PRESERVE_BOUNDARIES" and self.settings.scheme != "BUTTERFLY":
+                out = smooth_corners(self.plan, values, single=True, limit=limit)
+            else:
+                out = self.plan.per_corner(values)
+                for level in self.levels:
+                    out = level.carry_corners(out)
         while len(cache) >= 4:  # a few UV maps; drop the oldest
             cache.pop(next(iter(cache)))
         cache[key] = out

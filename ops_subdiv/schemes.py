@@ -49,6 +49,12 @@ class Scheme:
     regular_valence: tuple
     build_level: Callable = field(repr=False, compare=False)
 
+    @property
+    def refined_face_size(self):
+        """int: the size of every face a level refines to (3 for the schemes of
+        triangles, 4 for Catmull-Clark's quads)."""
+        return 3 if self.needs_triangles else 4
+
     def refine(self, topo, boundary_smooth="ALL", edge_sharpness=None, vertex_sharpness=None,
                clock=NO_CLOCK):
         """One level of this scheme.
@@ -102,6 +108,13 @@ class Scheme:
         if self.needs_triangles:
             return (n_corners - 2 * n_faces) * 4 ** levels
         return n_corners * 4 ** (levels - 1)
+
+    def corners_after(self, n_faces, n_corners, levels):
+        """Number of face corners after ``levels`` levels (:meth:`faces_after` times 3 for
+        the schemes of triangles, 4 for Catmull-Clark's quads); ``n_corners`` for 0 levels."""
+        if levels < 1:
+            return n_corners
+        return self.faces_after(n_faces, n_corners, levels) * self.refined_face_size
 
 
 #: The schemes by name, in the order of the operator's menu.
