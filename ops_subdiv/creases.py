@@ -293,11 +293,7 @@ class UncreasedVertices:
         self.ring_weight = np.zeros(topo.n_verts)
         self.ring_weight[smooth] = ring_weight(n)
         self._crease = np.flatnonzero(mix.rule == CREASE)
-        # each edge's two ends as contiguous machine-size integers: np.bincount and the
-        # gathers would convert the int32 (E, 2) columns on every call (16 against 10 ms
-        # for one column of a million edges); 16 bytes an edge, kept with the plan
-        self._ends = tuple(np.ascontiguousarray(topo.edges[:, k], dtype=np.intp)
-                           for k in range(2))
+        self._edges = topo.edges
         #: (B,) int: the level's boundary edges (their points are midpoints too)
         self.boundary_edges = np.flatnonzero(topo.boundary_edge)
         self._boundary = topo.edges[self.boundary_edges]
@@ -317,15 +313,17 @@ class UncreasedVertices:
             Per vertex, the sum of ``x`` over its edge neighbours (a new array, for
             :meth:`into` to add to and consume).
         """
-        # one end's values at a time (the largest work arrays of a column, one set per
-        # thread)
-        first, second = self._ends
-        far = x[second]
-        ring = np.bincount(first, weights=far, minlength=x.size)
+        # one end's values at a time (with bincount's int64 copy of the ends, the
+        # largest work arrays of a column, one set per thread; contiguous copies of the
+        # ends, kept or made per column, would be faster but raise a run's peak: Loop's
+        # Spot level 2 from 2.95x to 3.02-3.09x its output)
+        edges = self._edges
+        far = x[edges[:, 1]]
+        ring = np.bincount(edges[:, 0], weights=far, minlength=x.size)
         pair[:] = far
         del far
-        near = x[first]
-        ring += np.bincount(second, weights=near, minlength=x.size)
+        near = x[edges[:, 0]]
+        ring += np.bincount(edges[:, 1], weights=near, minlength=x.size)
         pair += near
         return ring
 
