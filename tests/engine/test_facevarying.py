@@ -27,16 +27,7 @@ def seamed_uvs(p, cv, fo):
     ("LOOP", lambda: triangle_grid(4, 3)),
 ])
 def test_each_levels_seams_are_the_halves_of_its_parents(scheme, mesh):
-    p, cv, fo = mesh()
-    plan = Plan(p.shape[0], cv, fo, Settings(scheme=scheme, levels=3))
-    topo = plan.base
-    v = plan.per_corner(seamed_uvs(p, cv, fo))
-    ids, first = fvar_ids(topo.corner_verts, v)
-    values, rough = v[first], None
-    for level in plan.levels:
-        step = smooth_level if level.split == "QUADS" else smooth_level_triangles
-        ids, values, rough = step(topo, ids, values, rough)
-        topo = level.topology
+    for topo, ids, _, rough in list(seamed_levels(scheme, mesh(), 3))[1:]:
         found = _rough_half_edges(topo, ids)  # from the level's own twins
         assert found.size and set(rough.tolist()) == set(found.tolist())
 
@@ -45,32 +36,25 @@ def test_each_levels_seams_are_the_halves_of_its_parents(scheme, mesh):
 def test_face_varying_ids_are_int32_at_every_level(scheme):
     # one per corner at the finest level: half an index's bytes (the UVs they give are
     # checked against OpenSubdiv's in tests/blender and tests/engine/test_limit.py)
-    p, cv, fo = read_obj("hand_lowres.obj")
-    plan = Plan(p.shape[0], cv, fo, Settings(scheme=scheme, levels=2))
-    topo = plan.base
-    ids, first = fvar_ids(topo.corner_verts, plan.per_corner(seamed_uvs(p, cv, fo)))
-    assert ids.dtype == np.int32
-    values, rough = plan.per_corner(seamed_uvs(p, cv, fo))[first], None
-    for level in plan.levels:
-        step = smooth_level if level.split == "QUADS" else smooth_level_triangles
-        ids, values, rough = step(topo, ids, values, rough)
-        topo = level.topology
+    for _, ids, _, _ in seamed_levels(scheme, read_obj("hand_lowres.obj"), 2):
         assert ids.dtype == np.int32
 
 
-def finest_level(scheme, mesh, levels=2):
-    """The finest level's topology, face-varying ids, values and seams of seamed UVs."""
+def seamed_levels(scheme, mesh, levels):
+    """``(topology, face-varying ids, values, seams)`` of seamed UVs, level by level from
+    the base (whose seams are None: found from its corners by the first step)."""
     p, cv, fo = mesh
     plan = Plan(p.shape[0], cv, fo, Settings(scheme=scheme, levels=levels))
     topo = plan.base
     v = plan.per_corner(seamed_uvs(p, cv, fo))
     ids, first = fvar_ids(topo.corner_verts, v)
     values, rough = v[first], None
+    yield topo, ids, values, rough
     for level in plan.levels:
         step = smooth_level if level.split == "QUADS" else smooth_level_triangles
         ids, values, rough = step(topo, ids, values, rough)
         topo = level.topology
-    return topo, ids, values, rough
+        yield topo, ids, values, rough
 
 
 @pytest.mark.parametrize("scheme, mesh", [("CATMULL_CLARK", quad_grid(4, 3)),
@@ -80,7 +64,7 @@ def test_seam_and_boundary_values_keep_theirs_at_the_limit(scheme, mesh, poisone
     # the values at an end of a seam or boundary half-edge are their own limit; with
     # every other value NaN (a broken file's UVs), the NaN reaches their rings' sums but
     # not them
-    topo, ids, values, rough = finest_level(scheme, mesh)
+    *_, (topo, ids, values, rough) = seamed_levels(scheme, mesh, 2)
     kept = np.zeros(values.shape[0], dtype=bool)
     kept[ids[rough]] = kept[ids[_next_corners(topo, rough)]] = True
     used = np.zeros(values.shape[0], dtype=bool)
