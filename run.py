@@ -608,7 +608,7 @@ def start_geometry_digest(job, owner, keep):
     return threads.start(lambda: cage.mesh_digest(positions, corner_verts))
 
 
-def written_digest(job, owner, keep, props, geometry_hash=None):
+def written_digest(job, owner, keep, props, geometry_hash):
     """The ``result_digest`` of a mesh just written (:func:`cage.compose_digest`).
 
     Hashing a large mesh takes time, so what is known is not read back: a
@@ -616,17 +616,15 @@ def written_digest(job, owner, keep, props, geometry_hash=None):
     write of the same carried data (``job.carried``) over data that was checked
     against the stored digest wrote that data again; the positions and faces are
     hashed from the arrays just written (``geometry_hash``, begun by
-    :func:`start_geometry_digest`, or here).
+    :func:`start_geometry_digest`; None where it keeps the stored one).
     """
     stored = cage.split_digest(owner.subdivision_shading.result_digest)
     mesh = job.mesh
-    if stored is not None and keep == 'DATA':
+    if geometry_hash is None:  # a reblend over a stored digest (start_geometry_digest)
         geometry = stored["geometry"]
     else:
-        mesh_hash = (geometry_hash.result() if geometry_hash is not None
-                     else cage.mesh_digest(job.output.positions, job.output.corner_verts))
-        geometry = content_digest((mesh_hash, len(mesh.vertices), len(mesh.edges),
-                                   len(mesh.polygons), len(mesh.loops)))
+        geometry = content_digest((geometry_hash.result(), len(mesh.vertices),
+                                   len(mesh.edges), len(mesh.polygons), len(mesh.loops)))
     if stored is not None and (keep == 'DATA' or (job.verified
                                                   and stored["carried"] == job.carried)):
         data, weights = stored["data"], stored["weights"]
