@@ -10,7 +10,8 @@ quieter during the run slows them alike.  It prints the median and the best of
 the rounds, then each phase's median per thread count, its speed-up, the
 share of it that runs in parallel by Amdahl's law from the two counts
 (``p = (1 - t_n / t_1) / (1 - 1 / n)``), and the time that share projects for
-8 and 16 threads (``t_1 (1 - p + p / N)``).
+8 and 16 threads (``t_1 (1 - p + p / N)``).  Last, a ceiling: the one-thread run with
+everything but the write perfectly parallel on this machine's cores.
 
 Speed is measured here only; the tests never time anything.
 """
@@ -19,7 +20,6 @@ import argparse
 import os
 import statistics
 import sys
-import time
 
 import bpy  # noqa: F401  (first, as the bpy module asks)
 
@@ -85,7 +85,7 @@ def main(argv):
     one, top = counts[0], counts[-1]
     print(f"\nPhases, median of {args.rounds} (s); speed-up and parallel share p from "
           f"{one} and {top} threads; projected for 8 and 16 threads:")
-    print(f"| phase | " + " | ".join(f"{n} thread{'s' if n > 1 else ''}" for n in counts)
+    print("| phase | " + " | ".join(f"{n} thread{'s' if n > 1 else ''}" for n in counts)
           + " | speed-up | p | 8 threads | 16 threads |")
     print("|---|" + "---|" * (len(counts) + 4))
     totals = {n: 0.0 for n in counts}
@@ -100,14 +100,14 @@ def main(argv):
             projected[N] += row[N]
         print(f"| {p} | " + " | ".join(f"{med[n][p]:.3f}" for n in counts)
               + f" | {t1 / tn if tn else 0:.2f}x | {share:.2f} | {row[8]:.3f} | {row[16]:.3f} |")
-    print(f"| sum | " + " | ".join(f"{totals[n]:.3f}" for n in counts)
+    print("| sum | " + " | ".join(f"{totals[n]:.3f}" for n in counts)
           + f" | {totals[one] / totals[top]:.2f}x | "
           f"{amdahl(totals[one], totals[top], top / one):.2f} | {projected[8]:.3f} | "
           f"{projected[16]:.3f} |")
     mo = {n: statistics.median(ours[n]) for n in counts}
     share = amdahl(mo[one], mo[top], top / one) if top > one else 0.0
     ml = statistics.median(limit[top])
-    print(f"| operator end to end (ours) | " + " | ".join(f"{mo[n]:.3f}" for n in counts)
+    print("| operator end to end (ours) | " + " | ".join(f"{mo[n]:.3f}" for n in counts)
           + f" | {mo[one] / mo[top]:.2f}x | {share:.2f} | "
           + " | ".join(f"{mo[one] * (1 - share + share * one / N):.3f}" for N in (8, 16))
           + " |")
@@ -115,6 +115,14 @@ def main(argv):
           "normals: 'limit_stencils' overlaps them and 'limit' includes the wait, so the "
           "phases' sum exceeds the run's time; the end-to-end row is the wall clock. "
           f"Blender's limit (median, {top} threads of ours): {ml:.3f} s.")
+    # a ceiling: everything but the write (Blender's foreach_set, one thread) perfectly
+    # parallel on the machine's cores; no share of a run scales better than that
+    cores = os.cpu_count() or 1
+    write = med[one]["write"]
+    best = write + (mo[one] - write) / cores
+    print(f"Ceiling: with everything but the write ({write:.3f} s) perfectly parallel on "
+          f"this machine's {cores} cores, the run would take {best:.3f} s, "
+          f"{best / ml:.2f}x Blender's limit.")
     bpy.data.meshes.remove(base)
     addon.unregister()
     return 0
