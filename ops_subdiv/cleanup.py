@@ -454,7 +454,13 @@ def join_coincident(positions, corner_verts, face_offsets, tolerance=0.0, corner
     # 1. every vertex with the vertices at its position; 2. of those, only the
     # copies joined along an edge that two pieces share (vertices that merely
     # touch, like Suzanne's eyes on its head, stay apart, as in Blender)
-    coincident = _union(n, _close_pairs(p, float(tolerance)))
+    pairs = _close_pairs(p, float(tolerance))
+    if not pairs.size:  # nothing coincides (most meshes): nothing to join, no edge to look at
+        every = np.arange(n)
+        return Joined(positions=p.copy(), corner_verts=cv.astype(every.dtype), face_offsets=fo,
+                      sharp_edges=np.zeros((0, 2), dtype=every.dtype), vertex_map=every,
+                      kept=every.copy(), n_joined=0)
+    coincident = _union(n, pairs)
     edges = _joined_edges(coincident, cv, nxt)
     label = _union(n, edges.copy_pairs(cv, nxt, coincident)) if edges.seam.any() else (
         np.arange(n, dtype=INDEX))

@@ -52,6 +52,8 @@ def test_nothing_to_join_keeps_the_mesh_and_its_numbering():
     assert j.n_joined == 0 and len(j.sharp_edges) == 0
     assert np.array_equal(j.positions, p) and np.array_equal(j.corner_verts, cv)
     assert np.array_equal(j.vertex_map, np.arange(len(p)))
+    assert np.array_equal(j.kept, np.arange(len(p)))
+    assert not np.shares_memory(j.positions, p)  # the caller's array stays the caller's
 
 
 def test_vertices_within_the_tolerance_are_joined_and_farther_ones_are_not():
