@@ -280,15 +280,11 @@ def one_case(name, levels, rounds):
         times["engine refine"].append(middle - start)
         times["engine limit"].append(end - middle)
     med = {k: statistics.median(v) for k, v in times.items()}
-    both_grid = med["grid refine"] + med["grid limit"]
-    both_engine = med["engine refine"] + med["engine limit"]
+    pairs = [(med[f"engine {part}"], med[f"grid {part}"]) for part in ("refine", "limit")]
+    pairs.append((pairs[0][0] + pairs[1][0], pairs[0][1] + pairs[1][1]))  # both
+    cells = [f"{e * 1e3:.1f} / {g * 1e3:.1f} ({e / g:.2f}x)" for e, g in pairs]
     print(f"| {name} | {levels} | {grids.nq:,} | {int(grids.odd_starts.size):,} | "
-          f"{x.shape[0]:,} | {max(refined, limited):.0e} | "
-          f"{med['engine refine'] * 1e3:.1f} / {med['grid refine'] * 1e3:.1f} "
-          f"({med['engine refine'] / med['grid refine']:.2f}x) | "
-          f"{med['engine limit'] * 1e3:.1f} / {med['grid limit'] * 1e3:.1f} "
-          f"({med['engine limit'] / med['grid limit']:.2f}x) | "
-          f"{both_engine * 1e3:.1f} / {both_grid * 1e3:.1f} ({both_engine / both_grid:.2f}x) |")
+          f"{x.shape[0]:,} | {max(refined, limited):.0e} | " + " | ".join(cells) + " |")
 
 
 def main(argv):
