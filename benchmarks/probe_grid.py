@@ -83,6 +83,7 @@ class Grids:
         odd = odd[np.argsort(topo.corner_verts[odd], kind="stable")]
         verts = topo.corner_verts[odd]
         self.odd = odd  # the extraordinary vertices' corners, vertex by vertex
+        self.odd_quad = odd // 4
         self.odd_starts = np.flatnonzero(np.r_[True, verts[1:] != verts[:-1]])
         self.odd_n = np.diff(np.r_[self.odd_starts, verts.size])
         self.odd_group = np.repeat(np.arange(self.odd_starts.size), self.odd_n)
@@ -96,14 +97,25 @@ class Grids:
             self._buffers[key] = np.empty(shape)
         return self._buffers[key]
 
-    def _at(self, s, m, where):
-        """Flat point index, per extraordinary corner, of ``where(k)`` = (t, d)."""
+    def at(self, s, where, apron=True):
+        """Flat point index, per extraordinary corner, of the point ``where`` = (t, d) along
+        its corner's edge, on a grid of ``s`` segments with its apron (else without one)."""
+        m, shift = (s + 3, 1) if apron else (s + 1, 0)
         out = np.empty(self.odd.size, np.int64)
         k = self.odd % 4
         for kk in range(4):
             i, j = edge_coords(kk, *where, s)
-            out[k == kk] = (i + 1) * m + j + 1
+            out[k == kk] = (i + shift) * m + j + shift
         return out
+
+    def around(self, grid, s, ring):
+        """Per extraordinary vertex of a ``grid`` of ``s`` segments: its value, the sum of
+        ``ring`` (per corner) over its corners, and its valence, as (n, 1) floats."""
+        first = self.odd_starts
+        v = grid.reshape(-1, 3, self.nq)[self.at(s, (0, 0))[first], :, self.odd_quad[first]]
+        sums = np.zeros((first.size, 3))
+        np.add.at(sums, self.odd_group, ring)
+        return v, sums, self.odd_n[:, None].astype(np.float64)
 
     def apron(self, s):
         """(destination, source) flat indices into a (m, m, 3, nq) grid array: the edge
@@ -174,16 +186,11 @@ def run(grids, p1, levels):
         s_new = 2 * s
         g = g.reshape(s_new + 3, s_new + 3, 3, nq)
         # the extraordinary corners, from the parent's points and the new face points
-        f = grids.odd // 4
-        here = grids._at(s, m, (0, 0))
-        ring = (parent.reshape(m * m, 3, nq)[grids._at(s, m, (1, 0)), :, f]
-                + g.reshape(-1, 3, nq)[grids._at(s_new, s_new + 3, (1, 1)), :, f])
-        sums = np.zeros((grids.odd_starts.size, 3))
-        np.add.at(sums, grids.odd_group, ring)
-        n = grids.odd_n[:, None].astype(np.float64)
-        first = grids.odd_starts
-        v = parent.reshape(m * m, 3, nq)[here[first], :, f[first]]
-        g.reshape(-1, 3, nq)[grids._at(s_new, s_new + 3, (0, 0)), :, f] = (
+        f = grids.odd_quad
+        ring = (parent.reshape(-1, 3, nq)[grids.at(s, (1, 0)), :, f]
+                + g.reshape(-1, 3, nq)[grids.at(s_new, (1, 1)), :, f])
+        v, sums, n = grids.around(parent, s, ring)
+        g.reshape(-1, 3, nq)[grids.at(s_new, (0, 0)), :, f] = (
             (n - 2.0) / n * v + sums / (n * n))[grids.odd_group]
         s = s_new
         grids.sync(g, s)
@@ -204,21 +211,12 @@ def limit(grids, g, s):
         result *= 1.0 / 6.0
         out = result
     out = out.reshape(s + 1, s + 1, 3, nq)
-    f = grids.odd // 4
-    flat = g.reshape(m * m, 3, nq)
-    ring = 4.0 * flat[grids._at(s, m, (1, 0)), :, f] + flat[grids._at(s, m, (1, 1)), :, f]
-    sums = np.zeros((grids.odd_starts.size, 3))
-    np.add.at(sums, grids.odd_group, ring)
-    n = grids.odd_n[:, None].astype(np.float64)
-    first = grids.odd_starts
-    v = flat[grids._at(s, m, (0, 0))[first], :, f[first]]
-    # the limit grid has no apron: its corner k is at edge_coords(k, 0, 0, s) unshifted
-    k = grids.odd % 4
-    at = np.empty(grids.odd.size, np.int64)
-    for kk in range(4):
-        i, j = edge_coords(kk, 0, 0, s)
-        at[k == kk] = i * (s + 1) + j
-    out.reshape(-1, 3, nq)[at, :, f] = ((n * n * v + sums) / (n * (n + 5.0)))[grids.odd_group]
+    f = grids.odd_quad
+    flat = g.reshape(-1, 3, nq)
+    ring = 4.0 * flat[grids.at(s, (1, 0)), :, f] + flat[grids.at(s, (1, 1)), :, f]
+    v, sums, n = grids.around(g, s, ring)
+    out.reshape(-1, 3, nq)[grids.at(s, (0, 0), apron=False), :, f] = (
+        (n * n * v + sums) / (n * (n + 5.0)))[grids.odd_group]
     return out
 
 
